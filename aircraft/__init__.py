@@ -1,0 +1,1 @@
+"""Data only: the JSBSim aircraft folders, shipped inside the wheel as `jsbsim_mxs.aircraft`."""

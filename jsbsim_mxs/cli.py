@@ -1,0 +1,235 @@
+"""`jsbsim-mxs`: the command line. Each subcommand's --help says what it does."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from .fits import FitsError, load_fits
+
+EPILOG = """examples:
+  jsbsim-mxs generate --check          are the committed aircraft files up to date?
+  jsbsim-mxs trim --airspeed 15        the JSBSim model's level-flight trim
+  jsbsim-mxs replay controls.csv --out states.csv
+  jsbsim-mxs validate                  JSBSim against the reference equations
+  jsbsim-mxs bench --json              simulator and environment speed
+"""
+
+
+class UsageError(Exception):
+    """A bad option value: reported in one line with exit code 2."""
+
+
+def _write_atomic(path: Path, content: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(content)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from . import xml
+    from .paths import jsbsim_root
+
+    fits = load_fits(args.fits)
+    root = Path(args.root) if args.root else jsbsim_root()
+    files = xml.generated_files(fits, root)  # everything is built before anything is written
+    if args.check:
+        stale = [p for p, c in files.items() if not p.is_file() or p.read_bytes() != c]
+        for p in stale:
+            print(f"stale: {p} (run `jsbsim-mxs generate` to regenerate)", file=sys.stderr)
+        if stale:
+            return 1
+        print(f"up to date: {len(files)} files match {fits.path.name} ({fits.sha256[:12]})")
+        return 0
+    for path, content in files.items():
+        if path.is_file() and path.read_bytes() == content:
+            print(f"unchanged {path}")
+            continue
+        _write_atomic(path, content)
+        print(f"wrote     {path} ({len(content):,} bytes)")
+    return 0
+
+
+def cmd_trim(args: argparse.Namespace) -> int:
+    from .sim import Simulator
+    from .trim import find_trim
+
+    fits = load_fits(args.fits)
+    t = find_trim(Simulator(), args.airspeed)
+    published = next((p for p in fits.trim if math.isclose(p.airspeed_mps, args.airspeed)), None)
+    rows = [("alpha (deg)", math.degrees(t.alpha), published and published.alpha_deg),
+            ("elevator (deg)", math.degrees(t.elevator), published and published.elevator_deg),
+            ("throttle", t.throttle, published and published.throttle)]
+    if args.json:
+        print(json.dumps({"airspeed": t.airspeed, "alpha_deg": rows[0][1],
+                          "elevator_deg": rows[1][1], "throttle": t.throttle,
+                          "residual": t.residual, "iterations": t.iterations,
+                          "published": None if published is None else {
+                              "alpha_deg": published.alpha_deg,
+                              "elevator_deg": published.elevator_deg,
+                              "throttle": published.throttle}}))
+        return 0
+    print(f"Level-flight trim of the JSBSim MXS2 at {t.airspeed:g} m/s "
+          f"(residual {t.residual:.1e}, {t.iterations} Newton iterations)")
+    print(f"{'':16}{'JSBSim model':>16}{'published':>16}")
+    for name, ours, theirs in rows:
+        other = "-" if theirs is None else f"{theirs:.6f}"
+        print(f"{name:16}{ours:16.6f}{other:>16}")
+    if published is not None:
+        print("The published trims were computed with a tail setting of -0.5 deg; the model uses "
+              "-0.75 deg, hence the different elevator.")
+    return 0
+
+
+def _start_from(args: argparse.Namespace, fits):
+    from .sim import Simulator, Start
+    from .trim import find_trim
+
+    sim = Simulator()
+    if args.trim:
+        t = find_trim(sim, args.airspeed)
+        alpha, eta, tau = t.alpha, t.elevator, t.throttle
+    else:
+        try:
+            p = fits.published_trim(args.airspeed)
+        except FitsError:
+            raise UsageError(f"no published trim at {args.airspeed:g} m/s; add --trim for the "
+                             "JSBSim model's own trim") from None
+        alpha, eta, tau = math.radians(p.alpha_deg), math.radians(p.elevator_deg), p.throttle
+    if args.alpha is not None:
+        alpha = math.radians(args.alpha)
+    pitch = math.radians(args.pitch) if args.pitch is not None else alpha
+    v = args.airspeed
+    return sim, Start(v * math.cos(alpha), v * math.sin(alpha), pitch, elevator=eta, throttle=tau)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from . import replay, trajectory
+
+    controls = replay.read_controls(args.controls)  # validated before anything is flown
+    fits = load_fits()
+    sim, start = _start_from(args, fits)
+    cols = replay.fly(sim, start, controls)
+    del cols["pitch"]
+    trajectory.write_csv(args.out, cols)
+    print(f"wrote {args.out}: {len(controls)} steps, {len(controls) * 0.01:.2f} s")
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from . import fidelity
+
+    report = fidelity.report(load_fits(), n_states=args.states)
+    print(json.dumps(report, indent=2) if args.json else fidelity.format_report(report))
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from . import bench
+
+    result = bench.run(seconds=args.seconds)
+    print(json.dumps(result, indent=None if args.json else 2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="jsbsim-mxs", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
+        description="The FMS MXS2 wind-tunnel model as a JSBSim aircraft, a Gymnasium "
+                    "environment for high-alpha manoeuvres and PPO training on it.")
+    from . import __version__
+
+    p.add_argument("--version", action="version", version=f"jsbsim-mxs {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    g = sub.add_parser("generate", help="write the JSBSim aircraft and scenarios from the fits",
+                       description="Turn the fits file into aircraft/mxs2/mxs2.xml, its "
+                                   "initialisation file and the scenarios in scripts/.")
+    g.add_argument("--fits", help="fits file (default: the bundled aircraft/mxs2/mxs2_fits.toml)")
+    g.add_argument("--root", help="JSBSim root to write into (default: the package's own)")
+    g.add_argument("--check", action="store_true",
+                   help="write nothing; exit 1 naming any file that differs from a fresh build")
+    g.set_defaults(func=cmd_generate)
+
+    t = sub.add_parser("trim", help="level-flight trim of the JSBSim model",
+                       description="Find the alpha, elevator and throttle that hold level flight "
+                                   "in the JSBSim model and show the published trim beside it.")
+    t.add_argument("--airspeed", type=float, default=15.0, help="m/s, 10..25 (default 15)")
+    t.add_argument("--fits", help=argparse.SUPPRESS)
+    t.add_argument("--json", action="store_true", help="print JSON")
+    t.set_defaults(func=cmd_trim)
+
+    r = sub.add_parser("replay", help="fly a controls CSV and write the states",
+                       description="Fly CONTROLS (columns elevator [rad, positive trailing edge "
+                                   "up] and throttle [0..1], one row per 0.01 s step) from a "
+                                   "start and write the state at the end of each step.")
+    r.add_argument("controls", help="CSV with columns elevator, throttle (others ignored)")
+    r.add_argument("--out", required=True, help="output CSV (the trajectory columns)")
+    r.add_argument("--airspeed", type=float, default=15.0, help="start airspeed, m/s (15)")
+    r.add_argument("--trim", action="store_true",
+                   help="start from the JSBSim model's true trim instead of the published one")
+    r.add_argument("--alpha", type=float, help="start angle of attack, deg (default: trim)")
+    r.add_argument("--pitch", type=float, help="start pitch, deg (default: alpha, level)")
+    r.set_defaults(func=cmd_replay)
+
+    v = sub.add_parser("validate", help="compare JSBSim with the reference equations",
+                       description="Forces and moment at random states over the whole alpha "
+                                   "range, and three 2 s manoeuvres flown by both.")
+    v.add_argument("--states", type=int, default=300, help="random states (300)")
+    v.add_argument("--json", action="store_true", help="print JSON")
+    v.set_defaults(func=cmd_validate)
+
+    b = sub.add_parser("bench", help="simulator and environment speed (JSON)",
+                       description="Measure JSBSim frames/s, environment steps/s, the Python "
+                                   "overhead and reset time, in one process and 2 async.")
+    b.add_argument("--json", action="store_true", help="one-line JSON")
+    b.add_argument("--seconds", type=float, default=3.0, help="time per measurement (3)")
+    b.set_defaults(func=cmd_bench)
+
+    try:
+        from .train_cli import add_training_commands
+    except ImportError:
+        pass
+    else:
+        add_training_commands(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from .replay import ReplayError
+    from .sim import SimulationError
+    from .trajectory import TrajectoryError
+    from .trim import TrimError
+
+    expected: tuple[type[BaseException], ...] = (
+        FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError)
+    try:
+        from .config import ConfigError
+
+        expected += (ConfigError,)
+    except ImportError:
+        pass
+    try:
+        return int(args.func(args) or 0)
+    except expected as exc:
+        print(f"jsbsim-mxs {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,374 @@
+"""Run configurations: one declarative TOML file per training run (in the style of rl-zoo3).
+
+A file has a top-level ``description`` and the tables ``[env]`` (keyword arguments of the
+Gymnasium environment), ``[policy]`` (network shape), ``[ppo]`` (SB3 PPO settings) and ``[train]``.
+Every key is optional except ``env.manoeuvre`` or ``env.manoeuvres``; unknown keys are errors, so a
+typo never silently falls back to a default. The seven published runs ship as presets A-G.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import tomllib
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from jsbsim_mxs.rewards import MANOEUVRE_PARAMS, MANOEUVRES
+
+PRESETS = ("A", "B", "C", "D", "E", "F", "G")
+PUBLISHED_AIRSPEEDS = (15.0, 17.5, 20.0, 22.5, 25.0)  # m/s, the paper's trim points
+AIRSPEED_RANGE = (10.0, 25.0)  # m/s, where the trim solver works
+# Manoeuvre parameters a config may set; v0 stays fixed at the published 15 m/s.
+MANOEUVRE_KEYS = ("x_lim", "u_lim", "w_climb", "w_theta", "w_wp", "waypoints", "hover_steps")
+
+
+class ConfigError(ValueError):
+    """A config that cannot be used; the message names the file and the dotted key."""
+
+
+class _Rule(NamedTuple):
+    """A key's rule: ``test`` accepts a value, ``convert`` normalises it, ``what`` explains it."""
+
+    what: str
+    test: Callable[[Any], bool]
+    convert: Callable[[Any], Any] = lambda v: v
+
+
+def _is_num(v: Any) -> bool:  # bool is an int subclass: True must not pass as 1
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _seq(v: Any) -> bool:
+    return isinstance(v, (list, tuple))
+
+
+def _num(what: str = "a finite number", ok: Callable[[float], bool] = lambda v: True) -> _Rule:
+    return _Rule(what, lambda v: _is_num(v) and ok(v), float)
+
+
+def _int(lo: int) -> _Rule:
+    return _Rule(
+        f"an integer >= {lo}", lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= lo
+    )
+
+
+def _choice(*options: str) -> _Rule:
+    return _Rule("one of " + ", ".join(map(repr, options)), lambda v: v in options)
+
+
+_WAYPOINTS = _Rule(
+    "a list of [x, z] pairs of numbers (metres, z down)",
+    lambda v: _seq(v) and all(_seq(p) and len(p) == 2 and all(map(_is_num, p)) for p in v),
+    lambda v: tuple((float(x), float(z)) for x, z in v),
+)
+_MANOEUVRES = _Rule(
+    "a list of distinct manoeuvres from " + ", ".join(MANOEUVRES),
+    # all() stops at the first non-name, so set() only ever sees strings
+    lambda v: _seq(v) and all(m in MANOEUVRES for m in v) and len(set(v)) == len(v),
+    tuple,
+)
+_POSITIVE = _num("a number > 0", lambda v: v > 0)
+_NON_NEGATIVE = _num("a number >= 0", lambda v: v >= 0)
+
+# table -> key -> (default, checker); the order here is the order to_toml writes.
+_SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
+    "env": {
+        "manoeuvre": (None, _choice(*MANOEUVRES)),
+        "manoeuvres": ((), _MANOEUVRES),
+        "reduced_observation": (False, _Rule("true or false", lambda v: isinstance(v, bool))),
+        "x_lim": (30.0, _POSITIVE),
+        "u_lim": (25.0, _POSITIVE),
+        "w_climb": (1.0, _POSITIVE),
+        "w_theta": (0.0, _num()),
+        "w_wp": (0.0, _num()),
+        "waypoints": ((), _WAYPOINTS),
+        "hover_steps": (250, _int(1)),
+        "start": ("published", _choice("published", "trim")),
+        "airspeed": (15.0, _num("a number within 10..25 (m/s)", lambda v: 10 <= v <= 25)),
+        "airspeed_noise": (0.0, _NON_NEGATIVE),
+        "gamma_noise": (0.0, _NON_NEGATIVE),
+        "max_steps": (1000, _int(1)),
+    },
+    "policy": {
+        "depth": (2, _int(1)),
+        "width": (64, _int(1)),
+        "activation": ("tanh", _choice("tanh", "relu")),
+    },
+    "ppo": {  # SB3 2.x defaults
+        "learning_rate": (3e-4, _POSITIVE),
+        "n_steps": (2048, _int(2)),  # SB3 needs n_steps * n_envs > 1
+        "batch_size": (64, _int(2)),  # SB3 rejects 1 (advantage normalisation)
+        "n_epochs": (10, _int(1)),
+        "gamma": (0.99, _num("a number in (0, 1]", lambda v: 0 < v <= 1)),
+        "gae_lambda": (0.95, _num("a number in [0, 1]", lambda v: 0 <= v <= 1)),
+        "clip_range": (0.2, _POSITIVE),
+        "ent_coef": (0.0, _NON_NEGATIVE),
+        "vf_coef": (0.5, _NON_NEGATIVE),
+        "max_grad_norm": (0.5, _POSITIVE),
+    },
+    "train": {
+        "timesteps": (500_000, _int(1)),
+        "seed": (0, _int(0)),  # numpy seeds must be non-negative
+        "n_envs": (1, _int(1)),
+        "vec_env": ("dummy", _choice("dummy", "subproc")),
+        "checkpoint_every": (50_000, _int(1)),
+        "eval_episodes": (1, _int(0)),  # 0 skips the evaluation
+    },
+}
+_DESCRIPTION = _Rule("a string", lambda v: isinstance(v, str))
+
+
+def _defaults(table: str) -> dict[str, Any]:
+    return {key: default for key, (default, _) in _SCHEMA[table].items()}
+
+
+def _names(env: Mapping[str, Any]) -> tuple[str, ...]:
+    return env["manoeuvres"] or (env["manoeuvre"],)
+
+
+def _used(env: Mapping[str, Any]) -> tuple[str, ...]:
+    """The manoeuvre parameters the chosen manoeuvre(s) take (the union for several)."""
+    names = _names(env)
+    return tuple(k for k in MANOEUVRE_KEYS if any(k in MANOEUVRE_PARAMS[m] for m in names))
+
+
+def _env_items(env: Mapping[str, Any]) -> Iterator[tuple[str, Any]]:
+    """The env settings that mean something for this manoeuvre choice, in schema order."""
+    used = _used(env)
+    for key in _SCHEMA["env"]:
+        skip = (
+            (key == "manoeuvre" and env["manoeuvre"] is None)
+            or (key == "manoeuvres" and not env["manoeuvres"])
+            or (key in MANOEUVRE_KEYS and key not in used)
+        )
+        if not skip:
+            yield key, env[key]
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """A validated run; every setting resolved. ``source`` is not part of equality."""
+
+    description: str
+    env: dict[str, Any]
+    policy: dict[str, Any]
+    ppo: dict[str, Any]
+    train: dict[str, Any]
+    source: str = field(default="<memory>", compare=False)
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for ``gymnasium.make("jsbsim_mxs/MXS-v0", **kwargs)``."""
+        return dict(_env_items(self.env))
+
+    def ppo_kwargs(self) -> dict[str, Any]:
+        """PPO constructor keywords; policy ("MlpPolicy"), env, seed and verbose are left out."""
+        import torch  # heavy: only the trainer needs it
+
+        activation = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[self.policy["activation"]]
+        layers = [self.policy["width"]] * self.policy["depth"]
+        net_arch = {"pi": list(layers), "vf": list(layers)}
+        return {**self.ppo, "policy_kwargs": {"net_arch": net_arch, "activation_fn": activation}}
+
+    def to_toml(self) -> str:
+        """Every setting written out, in a fixed order; load_config reads it back unchanged."""
+        lines = [f"description = {_toml(self.description)}"]
+        for table in _SCHEMA:
+            values = getattr(self, table)
+            items = _env_items(values) if table == "env" else values.items()
+            lines += ["", f"[{table}]", *(f"{key} = {_toml(value)}" for key, value in items)]
+        return "\n".join(lines) + "\n"
+
+    def with_overrides(
+        self, mapping: Mapping[str, object], source: str = "<overrides>"
+    ) -> RunConfig:
+        """A copy with dotted keys ("train.seed", "env.x_lim") replaced, validated like a file.
+
+        Parameters inherited from this config that a newly chosen manoeuvre does not take are
+        dropped (back to defaults); only keys named in ``mapping`` must fit the manoeuvre.
+        """
+        raw: dict[str, Any] = {}
+        for key, value in mapping.items():
+            table, dot, name = str(key).partition(".")
+            if not dot:
+                if key in _SCHEMA:
+                    raise ConfigError(f"{source}: {key} is a table; set its keys as {key}.KEY")
+                raw[key] = value
+            elif not isinstance(raw.setdefault(table, {}), dict):
+                raise ConfigError(f"{source}: {table} is not a table (in {key})")
+            else:
+                raw[table][name] = value
+        return _resolve(raw, source, self, f"{self.source} + {source}")
+
+
+def _toml(v: Any) -> str:
+    """The TOML form of the few value types a config holds."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return f"{v:_}" if abs(v) >= 10_000 else str(v)  # 1_500_000 reads better
+    if isinstance(v, float):
+        return repr(v)  # shortest round-tripping form, always with "." or "e"
+    if isinstance(v, str):
+        esc = {'"': '\\"', "\\": "\\\\"}
+        chars = (
+            esc.get(c) or (f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F else c) for c in v
+        )
+        return '"' + "".join(chars) + '"'
+    if _seq(v):
+        return "[" + ", ".join(_toml(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source: str) -> RunConfig:
+    """Validate ``raw`` (the explicitly set keys) on top of ``base`` or the defaults."""
+
+    def fail(message: str) -> None:
+        raise ConfigError(f"{where}: {message}")
+
+    def check(key: str, rule: _Rule, value: Any) -> Any:
+        if not rule.test(value):
+            fail(f"{key} must be {rule.what}, got {value!r}")
+        return rule.convert(value)
+
+    for key, value in raw.items():
+        if key != "description" and key not in _SCHEMA:
+            kind = "table" if isinstance(value, dict) else "key"
+            fail(f"unknown {kind} {key}; valid: description, [{'], ['.join(_SCHEMA)}]")
+    tables: dict[str, dict[str, Any]] = {}
+    for table, schema in _SCHEMA.items():
+        given = raw.get(table, {})
+        if not isinstance(given, dict):
+            fail(f"{table} must be a table, got {given!r}")
+        for key in given:
+            if key not in schema:
+                fail(f"unknown key {table}.{key}; valid keys: {', '.join(schema)}")
+        tables[table] = dict(getattr(base, table)) if base else _defaults(table)
+        tables[table].update({k: check(f"{table}.{k}", schema[k][1], v) for k, v in given.items()})
+    description = base.description if base else ""
+    if "description" in raw:
+        description = check("description", _DESCRIPTION, raw["description"])
+
+    env, explicit = tables["env"], set(raw.get("env", {}))
+    if base:  # an override choosing manoeuvre(s) replaces the other form from the base config
+        if "manoeuvre" in explicit and "manoeuvres" not in explicit:
+            env["manoeuvres"] = ()
+        if env["manoeuvres"] and "manoeuvres" in explicit and "manoeuvre" not in explicit:
+            env["manoeuvre"] = None
+    if env["manoeuvre"] is not None and env["manoeuvres"]:
+        fail("env.manoeuvre and env.manoeuvres are both set; give exactly one")
+    if env["manoeuvre"] is None and not env["manoeuvres"]:
+        fail("env.manoeuvre (or a non-empty env.manoeuvres) is required")
+    used, defaults = _used(env), _defaults("env")
+    for key in MANOEUVRE_KEYS:
+        if key not in used:
+            if key in explicit:
+                takes = ", ".join(used) or "no parameters"
+                fail(f"env.{key} is not used by {' + '.join(_names(env))} (it takes {takes})")
+            env[key] = defaults[key]  # keeps equality and to_toml free of leftovers
+    # Caught here rather than at the first env reset, minutes into a run.
+    speed, noise = env["airspeed"], env["airspeed_noise"]
+    if env["start"] == "published" and speed not in PUBLISHED_AIRSPEEDS:
+        fail(
+            f"env.airspeed must be one of {', '.join(f'{s:g}' for s in PUBLISHED_AIRSPEEDS)} "
+            f"with env.start = 'published' (or use start = 'trim'), got {speed!r}"
+        )
+    if not AIRSPEED_RANGE[0] <= speed - noise <= speed + noise <= AIRSPEED_RANGE[1]:
+        fail(f"env.airspeed_noise must keep airspeed within 10..25 m/s, got {speed:g} ± {noise:g}")
+    return RunConfig(description, source=source, **tables)
+
+
+def _parse_toml(text: str, where: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{where}: invalid TOML: {e}") from e
+
+
+def _read(path: str | os.PathLike[str], where: str) -> str:
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{where}: cannot read file: {e}") from e
+
+
+def load_config(path: str | os.PathLike[str], *, where: str | None = None) -> RunConfig:
+    """Read and validate a run config file; ``where`` names it in errors (default: the path)."""
+    where = str(path) if where is None else where
+    return _resolve(_parse_toml(_read(path, where), where), where, None, where)
+
+
+def _preset_name(name: str) -> str:
+    key = str(name).upper()
+    if key not in PRESETS:
+        raise ConfigError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}")
+    return key
+
+
+def preset_path(name: str) -> Path:
+    """The shipped TOML file of preset ``name`` (case-insensitive)."""
+    return Path(__file__).parent / "presets" / f"{_preset_name(name)}.toml"
+
+
+def load_preset(name: str) -> RunConfig:
+    """One of the published runs A-G (case-insensitive)."""
+    return load_config(preset_path(name), where=f"preset {_preset_name(name)}")
+
+
+def _csv_waypoints(text: str, where: str) -> list[list[float]]:
+    reader = csv.reader(io.StringIO(text))
+    pairs: list[list[float]] = []
+    header = None
+    for row in reader:
+        if not any(cell.strip() for cell in row):
+            continue  # blank lines
+        if header is None:
+            header = [cell.strip().lower() for cell in row]
+            if header != ["x", "z"]:
+                raise ConfigError(f"{where}: the first row must be the header x,z, got {row!r}")
+            continue
+        try:
+            pair = [float(cell) for cell in row]
+        except ValueError:
+            pair = []
+        if len(pair) != 2 or not all(map(math.isfinite, pair)):
+            raise ConfigError(
+                f"{where}: row {reader.line_num} must be two numbers x,z, got {row!r}"
+            )
+        pairs.append(pair)
+    if header is None:
+        raise ConfigError(f"{where}: the first row must be the header x,z; the file is empty")
+    return pairs
+
+
+def load_waypoints(path: str | os.PathLike[str]) -> tuple[tuple[float, float], ...]:
+    """Waypoints (x, z) in metres: a CSV file with header ``x,z``, or a list of [x, z] pairs in
+    JSON (top level, or under ``waypoints``) or TOML (under ``waypoints``)."""
+    where, suffix = str(path), Path(path).suffix.lower()
+    if suffix not in (".csv", ".toml", ".json"):
+        raise ConfigError(f"{where}: waypoint files must be .csv, .toml or .json")
+    text = _read(path, where)
+    if suffix == ".csv":
+        data: Any = _csv_waypoints(text, where)
+    elif suffix == ".toml":
+        table = _parse_toml(text, where)
+        if set(table) != {"waypoints"}:
+            raise ConfigError(f"{where}: expected just the key waypoints, got {sorted(table)}")
+        data = table["waypoints"]
+    else:
+        try:
+            data = json.loads(text)
+        except ValueError as e:
+            raise ConfigError(f"{where}: invalid JSON: {e}") from e
+        if isinstance(data, dict) and set(data) == {"waypoints"}:
+            data = data["waypoints"]
+    if not _WAYPOINTS.test(data):
+        raise ConfigError(f"{where}: waypoints must be {_WAYPOINTS.what}, got {data!r}")
+    if not data:
+        raise ConfigError(f"{where}: no waypoints")
+    return _WAYPOINTS.convert(data)

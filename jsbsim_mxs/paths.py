@@ -1,0 +1,27 @@
+"""Where the JSBSim root and the bundled aircraft are, in a checkout and when installed."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+AIRCRAFT = "mxs2"
+
+
+def jsbsim_root() -> Path:
+    """The JSBSim root directory holding `aircraft/mxs2/mxs2.xml`.
+
+    In a source checkout (editable install or PYTHONPATH) this is the repository root, so the
+    stock `jsbsim` command and the package load the same file. An installed copy ships the folder
+    as the data package `jsbsim_mxs.aircraft`, whose parent then serves as the root.
+    """
+    checkout = Path(__file__).resolve().parent.parent
+    if (checkout / "aircraft" / AIRCRAFT / f"{AIRCRAFT}.xml").is_file() or (
+        checkout / "pyproject.toml"
+    ).is_file():
+        return checkout
+    return Path(str(resources.files("jsbsim_mxs.aircraft"))).parent
+
+
+def aircraft_dir(name: str = AIRCRAFT) -> Path:
+    return jsbsim_root() / "aircraft" / name
