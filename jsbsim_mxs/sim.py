@@ -107,6 +107,7 @@ class Simulator:
             raise SimulationError("aircraft is missing a property the wrapper needs")
         self._pitch = 0.0  # unwrapped pitch, rad
         self._last_pitch = 0.0
+        self._h_start_ft = self.h0_ft
 
     # --- episode control ---------------------------------------------------------------------
     def reset(self, start: Start) -> list[float]:
@@ -138,6 +139,8 @@ class Simulator:
         # so it runs twice: the second seeds it with this start's own accelerations.
         fdm.run_ic()
         fdm.run_ic()
+        # Height is measured from where JSBSim put the start, so z starts at exactly zero.
+        self._h_start_ft = self._node["h"].get_double_value()
         self._last_pitch = theta
         self._pitch = self._continuous_pitch()
         return self.state()
@@ -186,7 +189,7 @@ class Simulator:
         return [
             n["x"].get_double_value() * FT,
             n["y"].get_double_value() * FT,
-            self.h0_ft * FT - n["h"].get_double_value() * FT,
+            (self._h_start_ft - n["h"].get_double_value()) * FT,
             n["u"].get_double_value() * FT,
             n["v"].get_double_value() * FT,
             n["w"].get_double_value() * FT,

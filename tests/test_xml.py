@@ -21,6 +21,7 @@ ISSUE_BOUND = 0.005  # the issue: interpolation within 0.5% of each curve's full
 N_RANDOM = 20_000
 N_DENSE = 400_001
 LBF = 4.4482216152605
+SEEDS = {"cl_wing": 1, "cd_wing": 2, "cm_static": 3, "tail_normal": 4}
 
 
 @pytest.fixture(scope="module")
@@ -88,9 +89,11 @@ def test_table_interpolation_bound(model, tables, doc, curve):
     assert xs[-1] == pytest.approx(math.radians(span), abs=1e-12)
     assert span >= 180.0
     np.testing.assert_allclose(ys, f(xs), rtol=0, atol=1e-12)
-    fraction = _interpolation_fraction(f, xs, ys, span, seed=hash(curve) % 2**32)
+    fraction = _interpolation_fraction(f, xs, ys, span, seed=SEEDS[curve])
     # The same check on the committed XML, which is what JSBSim actually interpolates.
     xml_pts = _xml_table(doc, name)
+    if curve == "tail_normal":  # the pitch-rate term looks the same curve up at alpha_q
+        np.testing.assert_array_equal(_xml_table(doc, "aero/mxs/tail-normal-q"), xml_pts)
     xml_fraction = _interpolation_fraction(f, xml_pts[:, 0], xml_pts[:, 1], span, seed=12345)
     print(f"\n{curve}: {len(xs)} breakpoints, max interpolation error {fraction:.3g} of range "
           f"(committed XML {xml_fraction:.3g}); bound {ISSUE_BOUND}")
