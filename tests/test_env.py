@@ -278,7 +278,7 @@ def test_descent_ends_at_x_lim_with_the_published_reward():
     env = make(manoeuvre="descent")
     env.reset(seed=0)
     z_max = 0.0
-    for n in range(1, 1001):
+    for n in range(1, 1001):  # noqa: B007 - n is checked after the loop
         obs, r, term, trunc, info = env.step(trim_action())
         z_max = max(z_max, float(obs[Z]))
         assert not trunc
@@ -433,6 +433,22 @@ def test_linking_start_beyond_90_degrees(theta):
     assert np.all(np.abs(steps) < 0.02)
 
 
+@pytest.mark.parametrize("previous", [math.pi / 2, -math.pi / 2])
+@pytest.mark.parametrize("theta", [3.0, 2.0, -2.0, math.pi])
+def test_linking_start_beyond_90_degrees_after_a_vertical_start(previous, theta):
+    # A start at exactly ±90° (e.g. a hover test begun vertical) must not spoil the next one.
+    env = make(manoeuvre="hover")
+    env.reset(seed=0, options={"state": {"u": 10.0, "w": 0.0, "theta": previous}})
+    for _ in range(5):
+        env.step(trim_action())
+    _, info = env.reset(options={"state": {"u": 10.0, "w": 0.0, "theta": theta}})
+    assert info["pitch"] == pytest.approx(theta, abs=1e-9)
+    for _ in range(10):
+        obs, _, _, _, info = env.step(trim_action())
+    # the nose points backwards (|theta| > 90°): 0.1 s at 10 m/s goes about 10 cos(theta) m/s·0.1 s
+    assert obs[X] == pytest.approx(10.0 * math.cos(theta) * 0.1, abs=0.1)
+
+
 def test_linking_start_rebases_position_mid_flight():
     env = make(manoeuvres=["descent", "hover"], reduced_observation=True)
     env.reset(seed=0)
@@ -456,7 +472,7 @@ def test_divergence_by_position_bound_truncates_with_finite_obs():
     env = make(manoeuvre="descent", x_lim=5000.0, max_steps=20000)
     env.reset(seed=0)
     prev = None
-    for n in range(1, 12001):
+    for _ in range(1, 12001):
         obs, r, term, trunc, info = env.step(trim_action())
         if term or trunc:
             break

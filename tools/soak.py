@@ -1,4 +1,4 @@
-"""Soak test of `jsbsim_mxs/MXS-v0`: many random steps over every configuration, looking for crashes.
+"""Soak test of `jsbsim_mxs/MXS-v0`: many random steps over every configuration, hunting crashes.
 
 Cycles through environment configurations (all four manoeuvres, waypoints, the reduced
 observation, several manoeuvres with a one-hot, start noise, the JSBSim trim start, ANSI
@@ -8,7 +8,8 @@ mid-episode and, often, from random linking states (u −5..40 m/s, w −20..20 
 q −5..5 rad/s, random elevator and throttle).
 
 Counts exceptions raised by reset/step/render (the first few tracebacks go to stderr),
-non-finite observations or rewards, observations outside the observation space, divergences
+non-finite observations or rewards, observations outside the observation space, linking starts
+that do not start where asked (pitch, u, w; reported, not fatal), divergences
 (`info["diverged"]`) and episodes, and prints one JSON summary line on stdout. Exits 1 if there was
 any exception, non-finite observation or non-finite reward.
 
@@ -59,7 +60,7 @@ class Soak:
         self.envs = [gym.make(ENV_ID, **cfg) for cfg in CONFIGS]
         self.counts = {"steps": 0, "episodes": 0, "exceptions": 0, "nonfinite_obs": 0,
                        "nonfinite_reward": 0, "obs_out_of_space": 0, "diverged": 0,
-                       "linking_starts": 0, "seeded_resets": 0, "wild_actions": 0}
+                       "linking_starts": 0, "start_mismatch": 0, "seeded_resets": 0, "wild_actions": 0}
         self.by_kind: dict[str, int] = {}
         self.ends: dict[str, int] = {}
         self.max_abs_reward = 0.0
@@ -83,8 +84,11 @@ class Soak:
     # --- random choices -------------------------------------------------------------------
     def random_state(self) -> dict[str, float]:
         r = self.rng
+        theta = r.uniform(-math.pi, math.pi)
+        if r.random() < 0.1:  # the awkward ones: vertical (Euler gimbal lock) and inverted
+            theta = r.choice([math.pi / 2, -math.pi / 2, math.pi, -math.pi, 0.0])
         state = {"u": r.uniform(-5.0, 40.0), "w": r.uniform(-20.0, 20.0),
-                 "theta": r.uniform(-math.pi, math.pi), "q": r.uniform(-5.0, 5.0)}
+                 "theta": theta, "q": r.uniform(-5.0, 5.0)}
         if r.random() < 0.5:
             state["elevator"] = r.uniform(-0.6, 0.6)  # beyond ±30°: the env clamps it
             state["throttle"] = r.uniform(-0.2, 1.2)
@@ -129,6 +133,17 @@ class Soak:
             return None
         self.counts["episodes"] += 1
         self.check_obs(env, obs)
+        st = options.get("state")
+        if st is not None:
+            # The start must be the one asked for (pitch modulo 2π, body velocities).
+            dpitch = math.remainder(float(info["pitch"]) - st["theta"], 2 * math.pi)
+            iu, iw = (2, 3) if cfg.get("reduced_observation") else (3, 5)
+            if (abs(dpitch) > 1e-6 or abs(float(obs[iu]) - st["u"]) > 1e-4
+                    or abs(float(obs[iw]) - st["w"]) > 1e-4):
+                self.counts["start_mismatch"] += 1
+                if self.counts["start_mismatch"] <= MAX_TRACEBACKS:
+                    print(f"--- start mismatch (config {cfg}): asked {st}, got pitch "
+                          f"{info['pitch']!r}, u {obs[iu]!r}, w {obs[iw]!r}", file=sys.stderr)
         return info
 
     def run(self, total: int, progress_every: int = 100_000) -> dict:
