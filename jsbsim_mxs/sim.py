@@ -123,6 +123,9 @@ class Simulator:
         # starts; `reload()` gives a clean slate for bit-exact reproduction.)
         for name, value in (
             ("ic/u-fps", 0.0), ("ic/v-fps", 0.0), ("ic/w-fps", 0.0),
+            # Level first: at the previous start's +-90 deg pitch, roll and yaw are undefined,
+            # and JSBSim rebuilds the attitude from Euler angles at each angle set.
+            ("ic/theta-rad", 0.0), ("ic/phi-deg", 0.0), ("ic/psi-true-deg", 0.0),
             ("ic/lat-gc-deg", 0.0), ("ic/long-gc-deg", 0.0), ("ic/h-sl-ft", self.h0_ft),
             ("ic/phi-deg", flip), ("ic/psi-true-deg", flip), ("ic/theta-rad", euler_theta),
             ("ic/u-fps", start.u / FT), ("ic/v-fps", 0.0), ("ic/w-fps", start.w / FT),

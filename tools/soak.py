@@ -60,7 +60,8 @@ class Soak:
         self.envs = [gym.make(ENV_ID, **cfg) for cfg in CONFIGS]
         self.counts = {"steps": 0, "episodes": 0, "exceptions": 0, "nonfinite_obs": 0,
                        "nonfinite_reward": 0, "obs_out_of_space": 0, "diverged": 0,
-                       "linking_starts": 0, "start_mismatch": 0, "seeded_resets": 0, "wild_actions": 0}
+                       "linking_starts": 0, "start_mismatch": 0, "seeded_resets": 0,
+                       "wild_actions": 0}
         self.by_kind: dict[str, int] = {}
         self.ends: dict[str, int] = {}
         self.max_abs_reward = 0.0
