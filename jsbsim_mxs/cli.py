@@ -18,6 +18,9 @@ EPILOG = """examples:
   jsbsim-mxs replay controls.csv --out states.csv
   jsbsim-mxs validate                  JSBSim against the reference equations
   jsbsim-mxs bench --json              simulator and environment speed
+  jsbsim-mxs train --preset E          train the paper's climb agent (run E)
+  jsbsim-mxs evaluate runs/NAME        fly it again, write CSV, summary and figures
+  jsbsim-mxs link runs/G --sequence descent,hover
 """
 
 
@@ -197,30 +200,24 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--seconds", type=float, default=3.0, help="time per measurement (3)")
     b.set_defaults(func=cmd_bench)
 
-    try:
-        from .train_cli import add_training_commands
-    except ImportError:
-        pass
-    else:
-        add_training_commands(sub)
+    from .train_cli import add_training_commands
+
+    add_training_commands(sub)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from .config import ConfigError
     from .replay import ReplayError
     from .sim import SimulationError
+    from .train import RunError
     from .trajectory import TrajectoryError
     from .trim import TrimError
 
     expected: tuple[type[BaseException], ...] = (
-        FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError)
-    try:
-        from .config import ConfigError
-
-        expected += (ConfigError,)
-    except ImportError:
-        pass
+        FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError,
+        ConfigError, RunError)
     try:
         return int(args.func(args) or 0)
     except expected as exc:

@@ -5,7 +5,8 @@ observation, several manoeuvres with a one-hot, start noise, the JSBSim trim sta
 rendering), flies random actions from a seeded generator (uniform, held, bang-bang and near-trim
 styles, with occasional wild but finite values up to ±1e3 that the env must clip), resets at random
 mid-episode and, often, from random linking states (u −5..40 m/s, w −20..20 m/s, θ −π..π,
-q −5..5 rad/s, random elevator and throttle).
+q −5..5 rad/s, random elevator and throttle; now and then u 61..90 m/s, beyond the model's
+validity, which the env must end as diverged).
 
 Counts exceptions raised by reset/step/render (the first few tracebacks go to stderr),
 non-finite observations or rewards, observations outside the observation space, linking starts
@@ -90,6 +91,8 @@ class Soak:
             theta = r.choice([math.pi / 2, -math.pi / 2, math.pi, -math.pi, 0.0])
         state = {"u": r.uniform(-5.0, 40.0), "w": r.uniform(-20.0, 20.0),
                  "theta": theta, "q": r.uniform(-5.0, 5.0)}
+        if r.random() < 0.03:  # above the model's 60 m/s: the env must call the next step diverged
+            state["u"] = float(r.uniform(61.0, 90.0))
         if r.random() < 0.5:
             state["elevator"] = r.uniform(-0.6, 0.6)  # beyond ±30°: the env clamps it
             state["throttle"] = r.uniform(-0.2, 1.2)
