@@ -52,7 +52,7 @@ def _async_steps_per_s(seconds: float) -> float:
 
     import jsbsim_mxs  # noqa: F401 - registers the environment in the subprocesses too
 
-    envs = gym.vector.AsyncVectorEnv([lambda: gym.make("jsbsim_mxs/MXS-v0")] * 2)
+    envs = gym.vector.AsyncVectorEnv([lambda: gym.make("jsbsim_mxs:jsbsim_mxs/MXS-v0")] * 2)
     envs.reset(seed=0)
     rng = np.random.default_rng(0)
     low, high = envs.single_action_space.low, envs.single_action_space.high

@@ -63,7 +63,7 @@ def make_vec_env(cfg: RunConfig, seed: int):
 
     def factory(rank: int):
         def make() -> gym.Env:
-            env = Monitor(gym.make("jsbsim_mxs/MXS-v0", **kwargs))
+            env = Monitor(gym.make("jsbsim_mxs:jsbsim_mxs/MXS-v0", **kwargs))
             env.reset(seed=seed + rank)
             return env
         return make
@@ -76,7 +76,7 @@ def make_vec_env(cfg: RunConfig, seed: int):
 
 
 def _callbacks(out: Path, cfg: RunConfig, total: int, progress: bool):
-    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+    from stable_baselines3.common.callbacks import BaseCallback
 
     class Progress(BaseCallback):
         """A progress bar with steps/s and the mean reward of the last 20 episodes."""
@@ -104,10 +104,29 @@ def _callbacks(out: Path, cfg: RunConfig, total: int, progress: bool):
         def _on_training_end(self) -> None:
             self.bar.close()
 
-    every = max(int(cfg.train["checkpoint_every"]) // int(cfg.train["n_envs"]), 1)
-    ckpt = CheckpointCallback(save_freq=every, save_path=str(out / "checkpoints"),
-                              name_prefix="ckpt")
-    return [ckpt, Progress()]
+    class Checkpoint(BaseCallback):
+        """Save at the end of the first rollout past each interval: a resumed run then starts
+        a fresh rollout exactly where the saved one ended."""
+
+        def __init__(self, every: int) -> None:
+            super().__init__()
+            self.every = every
+            self.next = 0
+
+        def _on_training_start(self) -> None:
+            self.next = (self.model.num_timesteps // self.every + 1) * self.every
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if self.model.num_timesteps >= self.next:
+                folder = out / "checkpoints"
+                folder.mkdir(exist_ok=True)
+                self.model.save(folder / f"ckpt_{self.model.num_timesteps}_steps.zip")
+                self.next = (self.model.num_timesteps // self.every + 1) * self.every
+
+    return [Checkpoint(int(cfg.train["checkpoint_every"])), Progress()]
 
 
 def latest_checkpoint(run: Path) -> tuple[Path, int] | None:
