@@ -1,0 +1,153 @@
+"""The aircraft-side commands: replay, trim, validate, generate, and the stock jsbsim scenarios."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jsbsim_mxs import trajectory
+from jsbsim_mxs.cli import main
+from jsbsim_mxs.fits import load_fits
+from jsbsim_mxs.paths import jsbsim_root
+
+REPO = jsbsim_root()
+
+
+def _controls(path: Path, rows: list[tuple[object, object]], extra: bool = True) -> Path:
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["time", "elevator", "throttle", "note"] if extra else ["elevator", "throttle"])
+        for i, (e, t) in enumerate(rows):
+            w.writerow([i * 0.01, e, t, "x"] if extra else [e, t])
+    return path
+
+
+def test_replay_writes_one_row_per_step(tmp_path: Path) -> None:
+    trim = load_fits().published_trim(15.0)
+    eta = math.radians(trim.elevator_deg)
+    rows = [(eta + (0.05 if 20 <= i < 40 else 0.0), trim.throttle) for i in range(100)]
+    src = _controls(tmp_path / "c.csv", rows)
+    out = tmp_path / "s.csv"
+    assert main(["replay", str(src), "--out", str(out)]) == 0
+    header = out.read_text().splitlines()[0]
+    assert header == ",".join(trajectory.COLUMNS)
+    traj = trajectory.read_csv(out)
+    assert len(traj["time"]) == 100
+    assert traj["time"][0] == pytest.approx(0.01) and traj["time"][-1] == pytest.approx(1.0)
+    np.testing.assert_array_equal(traj["elevator"], [r[0] for r in rows])
+    assert 13.0 < traj["x"][-1] < 16.0  # about a second at 15 m/s
+    # The doublet pitches the aircraft up and back.
+    pitch = trajectory.pitch_from_quaternion(traj["qy"], traj["qw"])
+    assert pitch.max() > math.radians(5.0)
+
+
+def test_replay_from_true_trim_holds_level_flight(tmp_path: Path) -> None:
+    src = _controls(tmp_path / "c.csv", [(0.0, 0.0)] * 5, extra=False)
+    out = tmp_path / "s.csv"
+    # Controls are replaced below by the trim's own, so the flight must stay level.
+    from jsbsim_mxs.sim import Simulator
+    from jsbsim_mxs.trim import find_trim
+
+    t = find_trim(Simulator(), 17.5)
+    src = _controls(tmp_path / "c.csv", [(t.elevator, t.throttle)] * 200, extra=False)
+    assert main(["replay", str(src), "--out", str(out), "--airspeed", "17.5", "--trim"]) == 0
+    traj = trajectory.read_csv(out)
+    assert abs(traj["z"][-1]) < 1e-3 and traj["x"][-1] == pytest.approx(35.0, abs=0.05)
+
+
+@pytest.mark.parametrize(("content", "words"), [
+    ("", ["empty"]),
+    ("elevator,other\n0.1,2\n", ["missing column", "throttle"]),
+    ("elevator,throttle\n", ["no data rows"]),
+    ("elevator,throttle\n0.0,0.5\n0.1,abc\n", ["row 2", "'throttle'", "abc"]),
+    ("elevator,throttle\nnan,0.5\n", ["row 1", "'elevator'", "not finite"]),
+    ("elevator,throttle\n0.0,0.5\n0.0,1.5\n", ["row 2", "throttle", "outside 0..1"]),
+])
+def test_replay_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture, content: str,
+                          words: list[str]) -> None:
+    src = tmp_path / "bad.csv"
+    src.write_text(content)
+    out = tmp_path / "s.csv"
+    assert main(["replay", str(src), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.csv" in err and "Traceback" not in err and err.count("\n") == 1
+    for w in words:
+        assert w in err
+    assert not out.exists()
+
+
+def test_replay_missing_file_and_unknown_published_trim(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture) -> None:
+    assert main(["replay", str(tmp_path / "nope.csv"), "--out", str(tmp_path / "o.csv")]) == 2
+    assert "nope.csv" in capsys.readouterr().err
+    src = _controls(tmp_path / "c.csv", [(0.0, 0.5)] * 3)
+    assert main(["replay", str(src), "--out", str(tmp_path / "o.csv"), "--airspeed", "12"]) == 2
+    assert "--trim" in capsys.readouterr().err
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_trim_command_prints_both_trims(capsys: pytest.CaptureFixture) -> None:
+    assert main(["trim", "--airspeed", "15", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["residual"] < 1e-6
+    assert r["alpha_deg"] == pytest.approx(2.0575, abs=0.01)
+    assert r["published"]["elevator_deg"] == pytest.approx(-3.8954256604237965)
+    assert main(["trim", "--airspeed", "30"]) == 2
+    assert "10..25" in capsys.readouterr().err
+
+
+def test_validate_reports_agreement(capsys: pytest.CaptureFixture) -> None:
+    assert main(["validate", "--states", "50", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert all(v < 0.01 for v in r["forces_max_error_fraction"].values())
+    for a in r["trajectories_2s"].values():
+        assert a["position_cm"] < 5.0 and a["pitch_deg"] < 0.5
+
+
+def test_generate_check_names_a_stale_file(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    root = tmp_path / "root"
+    assert main(["generate", "--root", str(root)]) == 0
+    assert main(["generate", "--check", "--root", str(root)]) == 0
+    script = root / "scripts" / "mxs2_level.xml"
+    script.write_text(script.read_text() + "\n")
+    capsys.readouterr()
+    assert main(["generate", "--check", "--root", str(root)]) == 1
+    assert "mxs2_level.xml" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["mxs2_level", "mxs2_doublet", "mxs2_pullup"])
+def test_stock_jsbsim_runs_the_scenarios(tmp_path: Path, name: str) -> None:
+    exe = shutil.which("jsbsim") or str(Path(sys.executable).parent / "jsbsim")
+    if not Path(exe).exists():
+        pytest.fail("the jsbsim console script (from the jsbsim wheel) is not installed")
+    script = REPO / "scripts" / f"{name}.xml"
+    proc = subprocess.run([exe, f"--root={REPO}", f"--script={script}",
+                           "--simulation-rate=400", f"--outputpath={tmp_path}"],
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rows = list(csv.reader((tmp_path / f"{name}.csv").open()))
+    data = np.array(rows[1:], dtype=float)
+    end = {"mxs2_level": 10.0, "mxs2_doublet": 6.0, "mxs2_pullup": 3.0}[name]
+    assert len(rows[0]) == 11 and data[-1, 0] == pytest.approx(end, abs=0.011)
+    assert len(data) >= int(end * 100) and np.isfinite(data).all()
+    if name == "mxs2_level":
+        # Stock JSBSim with the script's settings flies exactly what the Python wrapper flies.
+        from jsbsim_mxs import fidelity
+        from jsbsim_mxs.sim import Simulator
+
+        fits = load_fits()
+        trim = fits.published_trim(15.0)
+        controls = np.tile([math.radians(trim.elevator_deg), trim.throttle], (1000, 1))
+        ours = fidelity.jsbsim_trajectory(Simulator(), fits, controls)[-1]
+        x, z = data[-1, 1] * 0.3048, (data[0, 2] - data[-1, 2]) * 0.3048
+        assert abs(x - ours[0]) < 1e-3 and abs(z - ours[1]) < 1e-3
+    if name == "mxs2_pullup":  # full up elevator and throttle reach the vertical
+        assert np.abs(data[:, 6]).max() > math.radians(60.0)
