@@ -39,17 +39,17 @@ class Trivial(gym.Env):
         self._obs = np.zeros(self.observation_space.shape, np.float32)
         self._n = 0
 
-    def reset(self, *, seed=None, options=None):  # noqa: ANN001, ANN201
+    def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         self._n = 0
         return self._obs.copy(), {}
 
-    def step(self, action):  # noqa: ANN001, ANN201
+    def step(self, action):
         self._n += 1
         return self._obs.copy(), 0.0, False, self._n >= 200, {}
 
 
-def timed_learn(env, steps: int) -> tuple[float, int]:  # noqa: ANN001
+def timed_learn(env, steps: int) -> tuple[float, int]:
     """Wall time and steps actually taken (whole rollouts: n_steps x n_envs each)."""
     model = PPO("MlpPolicy", env, seed=0, device="cpu")
     t0 = time.perf_counter()
