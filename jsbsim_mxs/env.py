@@ -47,6 +47,7 @@ reward's terms), `end_reason` (None while flying, else why it ended) and `diverg
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
@@ -67,6 +68,7 @@ MAX_VELOCITY = 100.0    # m/s per body component
 MAX_RATE_BODY = 50.0    # rad/s
 _HIGH = np.array([MAX_POSITION] * 3 + [MAX_VELOCITY] * 3 + [1.0] * 4 + [MAX_RATE_BODY] * 3)
 _HIGH_LIST = _HIGH.tolist()
+_le = operator.le
 REDUCED = (0, 2, 3, 5, 7, 9, 11)  # x, z, u, w, qj, qw, q within the 13-state
 _REWARD_KEYS = ("x_lim", "u_lim", "w_climb", "w_theta", "w_wp", "waypoints", "hover_steps")
 
@@ -142,8 +144,10 @@ class MXSEnv(gym.Env):
         return np.array(core, dtype=np.float32)
 
     def _info(self, s: list[float], terms: dict[str, float], reason: str | None,
-              diverged: bool) -> dict[str, Any]:
-        return {"alpha": self.sim.alpha, "airspeed": self.sim.airspeed, "pitch": self.sim.pitch,
+              diverged: bool, airspeed: float | None = None) -> dict[str, Any]:
+        sim = self.sim
+        return {"alpha": sim.alpha, "airspeed": sim.airspeed if airspeed is None else airspeed,
+                "pitch": sim.pitch,
                 "elevator": self._elevator, "throttle": self._throttle,
                 "manoeuvre": self._current, "steps": self._steps, "terms": terms,
                 "end_reason": reason, "diverged": diverged}
@@ -217,9 +221,11 @@ class MXSEnv(gym.Env):
         sim.set_controls(self._elevator, self._throttle)
         s = sim.step()
         self._steps += 1
-        # One pass of plain comparisons: NaN fails them too.
-        if not (all(-h <= v <= h for v, h in zip(s, _HIGH_LIST, strict=True))
-                and sim.airspeed <= MAX_AIRSPEED):
+        airspeed = sim.airspeed
+        # Plain comparisons, which NaN fails too. The quaternion is sin/cos of the pitch, so a
+        # finite pitch rate and position cover it.
+        if not (airspeed <= MAX_AIRSPEED
+                and all(map(_le, map(abs, s), _HIGH_LIST))):
             info = self._info(s, {}, "diverged", True)
             info["alpha"] = info["airspeed"] = info["pitch"] = float("nan")
             return self._obs.copy(), 0.0, False, True, info
@@ -231,8 +237,9 @@ class MXSEnv(gym.Env):
         self._obs = self._observe(s)
         if self.render_mode == "rgb_array":
             self._history.append((float(s[0]), float(s[2])))
-        return (self._obs.copy(), float(out.reward), bool(out.terminated), truncated,
-                self._info(s, out.terms, reason, False))
+        # _observe builds a new array each step, so no copy is needed.
+        return (self._obs, float(out.reward), bool(out.terminated), truncated,
+                self._info(s, out.terms, reason, False, airspeed))
 
     def render(self) -> str | np.ndarray | None:
         if self.render_mode is None:

@@ -101,6 +101,8 @@ class Simulator:
         self.fdm = fdm
         pm = fdm.get_property_manager()
         self._node = {k: pm.get_node(v, False) for k, v in _READ.items()}
+        # Bound getters, looked up once: the per-step reads are the wrapper's main cost.
+        self._get = {k: n.get_double_value for k, n in self._node.items() if n is not None}
         self._elevator = pm.get_node(ELEVATOR, False)
         self._throttle = pm.get_node(THROTTLE, False)
         if any(n is None for n in (*self._node.values(), self._elevator, self._throttle)):
@@ -167,9 +169,9 @@ class Simulator:
 
     # --- reading -----------------------------------------------------------------------------
     def _continuous_pitch(self) -> float:
-        n = self._node
-        theta = n["theta"].get_double_value()
-        psi = n["psi"].get_double_value()
+        g = self._get
+        theta = g["theta"]()
+        psi = g["psi"]()
         # atan2(sin, cos * cos psi) undoes JSBSim's 180 deg roll/yaw flip past the vertical.
         wrapped = math.atan2(math.sin(theta), math.cos(theta) * math.cos(psi))
         unwrapped = self._last_pitch + wrap(wrapped - wrap(self._last_pitch))
@@ -187,28 +189,22 @@ class Simulator:
 
     def state(self) -> list[float]:
         """The 13-state as a list of floats (cheaper than an array at this size)."""
-        n = self._node
+        g = self._get
         half = 0.5 * self._pitch
         return [
-            n["x"].get_double_value() * FT,
-            n["y"].get_double_value() * FT,
-            (self._h_start_ft - n["h"].get_double_value()) * FT,
-            n["u"].get_double_value() * FT,
-            n["v"].get_double_value() * FT,
-            n["w"].get_double_value() * FT,
+            g["x"]() * FT, g["y"]() * FT, (self._h_start_ft - g["h"]()) * FT,
+            g["u"]() * FT, g["v"]() * FT, g["w"]() * FT,
             0.0, math.sin(half), 0.0, math.cos(half),
-            n["p"].get_double_value(),
-            n["q"].get_double_value(),
-            n["r"].get_double_value(),
+            g["p"](), g["q"](), g["r"](),
         ]
 
     @property
     def alpha(self) -> float:
-        return self._node["alpha"].get_double_value()
+        return self._get["alpha"]()
 
     @property
     def airspeed(self) -> float:
-        return self._node["vt"].get_double_value() * FT
+        return self._get["vt"]() * FT
 
     @property
     def time(self) -> float:
