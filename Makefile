@@ -1,5 +1,5 @@
 # Two commands do it all on a fresh machine:
-#   make run    create .venv, install, check the aircraft and run the main job
+#   make run    create .venv, install, check the aircraft, train the climb agent (run E)
 #   make test   run the test suite
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -19,8 +19,7 @@ $(VENV)/.installed: pyproject.toml
 
 run: setup
 	$(VENV)/bin/jsbsim-mxs generate --check
-	$(VENV)/bin/jsbsim-mxs trim --airspeed 15
-	$(VENV)/bin/jsbsim-mxs validate
+	$(VENV)/bin/jsbsim-mxs train --preset E
 
 test: setup
 	$(VENV)/bin/python -m pytest -q
