@@ -207,7 +207,10 @@ class MXSEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         try:
-            rate, throttle = (float(v) for v in np.ravel(action))
+            if type(action) is np.ndarray and action.shape == (2,):  # what SB3 and Gymnasium pass
+                rate, throttle = float(action[0]), float(action[1])
+            else:
+                rate, throttle = (float(v) for v in np.ravel(action))
         except (TypeError, ValueError):
             raise ValueError(f"action must be 2 numbers (elevator rate, throttle), "
                              f"got {action!r}") from None

@@ -93,6 +93,10 @@ class _Memory:
     z_max: float = 0.0
 
 
+_PITCH_89 = math.radians(89.0)
+_PITCH_M270 = math.radians(-270.0)
+
+
 @dataclass(frozen=True)
 class Descent(Manoeuvre):
     """Descent; the waypoint term is paid on every step, the terminating one included."""
@@ -135,14 +139,17 @@ class Descent(Manoeuvre):
         terms = {"waypoint": waypoint, "end": 0.0, "k": k, "z_max": z_max}
         # Failures are checked before success, in this order. theta < -270 deg can never hold
         # with theta in (-180, 180] deg; it is kept to match the published definition.
-        failures = (
-            ("x_below_0", s.x < 0.0),
-            ("u_above_u_lim", s.u > self.u_lim),
-            ("u_below_0", s.u < 0.0),
-            ("pitch_above_89", s.theta > math.radians(89.0)),
-            ("pitch_below_-270", s.theta < math.radians(-270.0)),
-        )
-        reason = next((r for r, hit in failures if hit), None)
+        reason = None
+        if s.x < 0.0:
+            reason = "x_below_0"
+        elif s.u > self.u_lim:
+            reason = "u_above_u_lim"
+        elif s.u < 0.0:
+            reason = "u_below_0"
+        elif s.theta > _PITCH_89:
+            reason = "pitch_above_89"
+        elif s.theta < _PITCH_M270:
+            reason = "pitch_below_-270"
         if reason is not None:
             terms["end"] = -1000.0
         elif s.x > self.x_lim:
