@@ -85,10 +85,10 @@ def render(table: dict[str, list[dict]], figures: Path) -> str:
         for name in entries[0]["summary"]["manoeuvres"]:
             rewards = [e["summary"]["manoeuvres"][name]["first_episode"]["terminal_reward"]
                        for e in entries]
-            lines.append(f"| median of {len(entries)} | "
-                         f"{statistics.median(e['meta']['wall_time_s'] for e in entries) / 60:.1f}"
-                         f" min | {statistics.median(e['meta']['steps_per_s'] for e in entries):.0f}"
-                         f" | {name} | {statistics.median(rewards):.3f} | | |")
+            wall = statistics.median(e["meta"]["wall_time_s"] for e in entries) / 60
+            rate = statistics.median(e["meta"]["steps_per_s"] for e in entries)
+            lines.append(f"| median of {len(entries)} | {wall:.1f} min | {rate:.0f} | {name} | "
+                         f"{statistics.median(rewards):.3f} | | |")
         best = max(entries, key=score)
         lines += ["", f"Best seed: {best['meta']['seed']} (figures below)."]
         for png in sorted((best["folder"] / "eval").glob("*.png")):
