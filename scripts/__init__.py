@@ -1,0 +1,1 @@
+"""Data only: the JSBSim scenario scripts, shipped inside the wheel as `jsbsim_mxs.scripts`."""
