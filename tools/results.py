@@ -73,22 +73,26 @@ def render(table: dict[str, list[dict]], figures: Path) -> str:
         if not entries:
             lines += ["Not trained yet.", ""]
             continue
-        lines += ["| seed | wall time | steps/s | manoeuvre | terminal reward | end | end state |",
-                  "| --- | --- | --- | --- | --- | --- | --- |"]
+        lines += ["| seed | wall time | steps/s | manoeuvre | terminal reward | episode reward "
+                  "| end | end state |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
         for e in sorted(entries, key=lambda e: e["meta"]["seed"]):
             m = e["meta"]
             for name, r in e["summary"]["manoeuvres"].items():
                 s = r["first_episode"]
                 lines.append(f"| {m['seed']} | {m['wall_time_s'] / 60:.1f} min | "
                              f"{m['steps_per_s']:.0f} | {name} | {s['terminal_reward']:.3f} | "
-                             f"{s['end_reason']} | {_key_numbers(s)} |")
+                             f"{s['episode_reward']:.3f} | {s['end_reason']} | "
+                             f"{_key_numbers(s)} |")
         for name in entries[0]["summary"]["manoeuvres"]:
             rewards = [e["summary"]["manoeuvres"][name]["first_episode"]["terminal_reward"]
                        for e in entries]
             wall = statistics.median(e["meta"]["wall_time_s"] for e in entries) / 60
             rate = statistics.median(e["meta"]["steps_per_s"] for e in entries)
+            episode = [e["summary"]["manoeuvres"][name]["first_episode"]["episode_reward"]
+                       for e in entries]
             lines.append(f"| median of {len(entries)} | {wall:.1f} min | {rate:.0f} | {name} | "
-                         f"{statistics.median(rewards):.3f} | | |")
+                         f"{statistics.median(rewards):.3f} | {statistics.median(episode):.3f} "
+                         "| | |")
         best = max(entries, key=score)
         lines += ["", f"Best seed: {best['meta']['seed']} (figures below)."]
         for png in sorted((best["folder"] / "eval").glob("*.png")):
