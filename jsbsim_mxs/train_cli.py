@@ -53,8 +53,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     overrides.update(_parse_set(args.set))
     if overrides:
         cfg = cfg.with_overrides(overrides, source="command line")
-    out = Path(args.out) if args.out else Path("runs") / time.strftime(
-        f"{args.preset or 'run'}-%Y%m%d-%H%M%S")
+    label = args.preset or ("run" if args.config else "E")
+    out = Path(args.out) if args.out else Path("runs") / time.strftime(f"{label}-%Y%m%d-%H%M%S")
     if (out / "model.zip").exists() or (out / "config.toml").exists():
         print(f"jsbsim-mxs train: error: {out} already holds a run; choose another --out or "
               f"--resume {out}", file=sys.stderr)
