@@ -15,6 +15,7 @@ import os
 import platform
 import re
 import subprocess
+import sys
 import time
 from collections import deque
 from importlib import metadata as importlib_metadata
@@ -89,7 +90,10 @@ def _callbacks(out: Path, cfg: RunConfig, total: int, progress: bool):
         def _on_training_start(self) -> None:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, initial=self.model.num_timesteps, unit="step",
+            # PPO collects whole rollouts, so it stops at the first multiple past the total.
+            batch = self.model.n_steps * self.model.n_envs
+            self.bar = tqdm(total=-(-total // batch) * batch, initial=self.model.num_timesteps,
+                            unit="step",
                             dynamic_ncols=True, disable=not progress, smoothing=0.05)
 
         def _on_step(self) -> bool:
@@ -192,7 +196,10 @@ def train(cfg: RunConfig, out: Path, *, resume: bool = False, progress: bool = T
                     reset_num_timesteps=not resume, tb_log_name="ppo", progress_bar=False)
     except KeyboardInterrupt:
         status = "interrupted"
+        (out / "checkpoints").mkdir(exist_ok=True)
         model.save(out / "checkpoints" / f"ckpt_{model.num_timesteps}_steps.zip")
+        print(f"interrupted: saved a checkpoint; `jsbsim-mxs train --resume {out}` continues",
+              file=sys.stderr)
     wall = time.perf_counter() - t0
     meta.update(status=status, timesteps_done=int(model.num_timesteps), wall_time_s=round(wall, 2),
                 steps_per_s=round((model.num_timesteps - steps0) / max(wall, 1e-9), 1))
