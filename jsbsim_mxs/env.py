@@ -138,16 +138,19 @@ class MXSEnv(gym.Env):
 
     # --- helpers -----------------------------------------------------------------------------
     def _observe(self, s: list[float]) -> np.ndarray:
+        if not (self.reduced or self.multi):
+            return np.array(s, dtype=np.float32)
         core = [s[i] for i in REDUCED] if self.reduced else list(s)
         if self.multi:
             core += [1.0 if n == self._current else 0.0 for n in self.manoeuvre_names]
         return np.array(core, dtype=np.float32)
 
     def _info(self, s: list[float], terms: dict[str, float], reason: str | None,
-              diverged: bool, airspeed: float | None = None) -> dict[str, Any]:
+              diverged: bool, airspeed: float | None = None,
+              pitch: float | None = None) -> dict[str, Any]:
         sim = self.sim
         return {"alpha": sim.alpha, "airspeed": sim.airspeed if airspeed is None else airspeed,
-                "pitch": sim.pitch,
+                "pitch": sim.pitch if pitch is None else pitch,
                 "elevator": self._elevator, "throttle": self._throttle,
                 "manoeuvre": self._current, "steps": self._steps, "terms": terms,
                 "end_reason": reason, "diverged": diverged}
@@ -233,8 +236,9 @@ class MXSEnv(gym.Env):
             info["alpha"] = info["airspeed"] = info["pitch"] = float("nan")
             return self._obs.copy(), 0.0, False, True, info
         x, _, z, u, v, w = s[:6]
+        pitch = sim.pitch
         out = self.rewards[self._current].step(
-            StepState(x, z, u, w, sim.pitch, s[11], math.sqrt(u * u + v * v + w * w), self._steps))
+            StepState(x, z, u, w, pitch, s[11], math.sqrt(u * u + v * v + w * w), self._steps))
         truncated = not out.terminated and self._steps >= self.max_steps
         reason = out.reason if out.terminated else ("max_steps" if truncated else None)
         self._obs = self._observe(s)
@@ -242,7 +246,7 @@ class MXSEnv(gym.Env):
             self._history.append((float(s[0]), float(s[2])))
         # _observe builds a new array each step, so no copy is needed.
         return (self._obs, float(out.reward), bool(out.terminated), truncated,
-                self._info(s, out.terms, reason, False, airspeed))
+                self._info(s, out.terms, reason, False, airspeed, pitch))
 
     def render(self) -> str | np.ndarray | None:
         if self.render_mode is None:
