@@ -10,7 +10,6 @@ builds the quaternion from it, which keeps the quaternion continuous as an integ
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -225,8 +224,3 @@ class Simulator:
 
 def is_finite(state: list[float] | np.ndarray) -> bool:
     return bool(np.isfinite(state).all())
-
-
-def quiet_env() -> dict[str, str]:
-    """Environment for subprocesses that must not print JSBSim's banner."""
-    return dict(os.environ)

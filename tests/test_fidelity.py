@@ -8,24 +8,13 @@ import numpy as np
 import pytest
 
 from jsbsim_mxs import fidelity
-from jsbsim_mxs.fits import load_fits
 from jsbsim_mxs.model import ReferenceModel
-from jsbsim_mxs.sim import Simulator, Start
+from jsbsim_mxs.sim import Start
 
 N_STATES = 1000
 FORCE_BOUND = 0.01      # of the reference's largest |value| over the sample
 POSITION_BOUND_M = 0.05
 PITCH_BOUND_DEG = 0.5
-
-
-@pytest.fixture(scope="module")
-def fits():
-    return load_fits()
-
-
-@pytest.fixture(scope="module")
-def sim():
-    return Simulator()
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jsbsim_mxs.fits import load_fits
 from jsbsim_mxs.model import ReferenceModel, published_start
 
 DATA = Path(__file__).parent / "data"
@@ -57,11 +56,6 @@ def _close(got: np.ndarray, ref: np.ndarray, what: str) -> None:
     assert got.shape == ref.shape, what
     np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-9 * np.max(np.abs(ref)),
                                err_msg=what)
-
-
-@pytest.fixture(scope="module")
-def fits():
-    return load_fits()
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from jsbsim_mxs.fits import load_fits
 from jsbsim_mxs.model import ReferenceModel, published_start
 from jsbsim_mxs.sim import STATE_NAMES, Simulator, Start, is_finite
 from jsbsim_mxs.trim import TrimError, find_trim
@@ -15,16 +14,6 @@ from jsbsim_mxs.trim import TrimError, find_trim
 G = 9.80665
 PUBLISHED_ALPHA_DEG = 2.0575192094723063
 PUBLISHED_ELEVATOR_DEG = -3.8954256604237965
-
-
-@pytest.fixture(scope="module")
-def fits():
-    return load_fits()
-
-
-@pytest.fixture(scope="module")
-def sim():
-    return Simulator()
 
 
 def _published(fits) -> Start:

@@ -25,11 +25,6 @@ SEEDS = {"cl_wing": 1, "cd_wing": 2, "cm_static": 3, "tail_normal": 4}
 
 
 @pytest.fixture(scope="module")
-def fits():
-    return load_fits()
-
-
-@pytest.fixture(scope="module")
 def model(fits):
     return ReferenceModel(fits)
 
