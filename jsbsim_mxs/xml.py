@@ -170,7 +170,7 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None) -> bytes:
     _el(planet, "semimajor_axis", _num(radius), unit="M")
     _el(planet, "semiminor_axis", _num(radius), unit="M")
     _el(planet, "rotation_rate", "0", unit="RAD/SEC")
-    # g0 at the start altitude, so gravity where the aircraft flies is g0 to ~1e-7.
+    # g0 at the start altitude: within +-50 m of it gravity varies by 3e-7 (measure_planet.py).
     gm = fits.environment.gravity_mps2 * (radius + physics.START_ALTITUDE_M) ** 2
     _el(planet, "GM", f"{gm:.12g}", unit="M3/SEC2")
     _el(planet, "J2", "0")
