@@ -92,6 +92,7 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         "start": ("published", _choice("published", "trim")),
         "airspeed": (15.0, _num("a number within 10..25 (m/s)", lambda v: 10 <= v <= 25)),
         "airspeed_noise": (0.0, _NON_NEGATIVE),
+        "alpha_noise": (0.0, _NON_NEGATIVE),
         "gamma_noise": (0.0, _NON_NEGATIVE),
         "max_steps": (1000, _int(1)),
     },

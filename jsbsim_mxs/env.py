@@ -33,15 +33,19 @@ the last finite observation is returned.
 ## Starts
 `start="published"` (default): the published level-flight trim at `airspeed` (15 m/s), as the
 paper's episodes began; `start="trim"`: the JSBSim model's true trim at `airspeed` (10–25 m/s).
-`airspeed_noise` and `gamma_noise` draw the start airspeed and flight-path angle uniformly
-within ± those half-ranges from the env's seeded generator (pitch = trim α + γ).
+Start noise, drawn uniformly within ± the given half-ranges from the env's seeded generator:
+`airspeed_noise` (m/s) on the start airspeed; `alpha_noise` (rad), the published run G form,
+rotates the body velocity with the attitude left at trim (α = trim α + n, flight path −n);
+`gamma_noise` (rad) instead keeps α at trim and moves the pitch (flight path +γ).
 `reset(options={"state": {...}})` starts from a given state (`u, w, theta, q, elevator,
 throttle`) with position re-based to zero (for linking manoeuvres); `options={"manoeuvre": m}`
 picks the demanded manoeuvre in multi-manoeuvre mode (otherwise episodes alternate).
 
 ## Info
 `alpha`, `airspeed`, `pitch`, `elevator`, `throttle`, `manoeuvre`, `steps`, `terms` (the
-reward's terms), `end_reason` (None while flying, else why it ended) and `diverged`.
+reward's terms), `end_reason` (None while flying, else why it ended), `diverged` and `success`
+(False while flying; at the end, whether the manoeuvre was done, as `jsbsim_mxs.rewards` and
+MANOEUVRES.md "Success" define it; a cut or diverged episode never succeeds).
 """
 
 from __future__ import annotations
@@ -79,7 +83,8 @@ class MXSEnv(gym.Env):
     def __init__(self, manoeuvre: str | None = "descent", *,
                  manoeuvres: Sequence[str] | None = None, reduced_observation: bool = False,
                  start: str = "published", airspeed: float = 15.0, airspeed_noise: float = 0.0,
-                 gamma_noise: float = 0.0, max_steps: int = 1000, render_mode: str | None = None,
+                 alpha_noise: float = 0.0, gamma_noise: float = 0.0, max_steps: int = 1000,
+                 render_mode: str | None = None,
                  root: str | None = None, **reward_params: Any) -> None:
         unknown = set(reward_params) - set(_REWARD_KEYS)
         if unknown:
@@ -92,7 +97,8 @@ class MXSEnv(gym.Env):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
         if start not in ("published", "trim"):
             raise ValueError(f"start must be 'published' or 'trim', got {start!r}")
-        for label, v in (("airspeed_noise", airspeed_noise), ("gamma_noise", gamma_noise)):
+        for label, v in (("airspeed_noise", airspeed_noise), ("alpha_noise", alpha_noise),
+                         ("gamma_noise", gamma_noise)):
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{label} must be a finite number >= 0, got {v!r}")
         if int(max_steps) < 1:
@@ -105,7 +111,8 @@ class MXSEnv(gym.Env):
         self.reduced = bool(reduced_observation)
         self.max_steps = int(max_steps)
         self.render_mode = render_mode
-        self.airspeed_noise, self.gamma_noise = float(airspeed_noise), float(gamma_noise)
+        self.airspeed_noise = float(airspeed_noise)
+        self.alpha_noise, self.gamma_noise = float(alpha_noise), float(gamma_noise)
 
         self.sim = Simulator(root)
         if start == "trim":
@@ -147,13 +154,13 @@ class MXSEnv(gym.Env):
 
     def _info(self, s: list[float], terms: dict[str, float], reason: str | None,
               diverged: bool, airspeed: float | None = None,
-              pitch: float | None = None) -> dict[str, Any]:
+              pitch: float | None = None, success: bool = False) -> dict[str, Any]:
         sim = self.sim
         return {"alpha": sim.alpha, "airspeed": sim.airspeed if airspeed is None else airspeed,
                 "pitch": sim.pitch if pitch is None else pitch,
                 "elevator": self._elevator, "throttle": self._throttle,
                 "manoeuvre": self._current, "steps": self._steps, "terms": terms,
-                "end_reason": reason, "diverged": diverged}
+                "end_reason": reason, "diverged": diverged, "success": success}
 
     def _start(self, options: dict[str, Any]) -> Start:
         if "state" in options:
@@ -172,13 +179,20 @@ class MXSEnv(gym.Env):
             values["throttle"] = min(max(values["throttle"], 0.0), 1.0)
             return Start(**values)
         alpha, elevator, throttle = self._trim
-        v, gamma = self.airspeed, 0.0
+        v, n_alpha, gamma = self.airspeed, 0.0, 0.0
+        rng = self.np_random
+        # Drawn in this order (airspeed, angle), as the published code drew its two numbers.
         if self.airspeed_noise > 0:
-            v += float(self.np_random.uniform(-self.airspeed_noise, self.airspeed_noise))
+            v += float(rng.uniform(-self.airspeed_noise, self.airspeed_noise))
+        if self.alpha_noise > 0:
+            n_alpha = float(rng.uniform(-self.alpha_noise, self.alpha_noise))
         if self.gamma_noise > 0:
-            gamma = float(self.np_random.uniform(-self.gamma_noise, self.gamma_noise))
-        # Velocity along the flight path gamma, body alpha unchanged: pitch = alpha + gamma.
-        return Start(v * math.cos(alpha), v * math.sin(alpha), alpha + gamma,
+            gamma = float(rng.uniform(-self.gamma_noise, self.gamma_noise))
+        # alpha_noise (published run G): the body velocity is rotated, the attitude stays at
+        # trim, so alpha = trim + n and the flight path = -n. gamma_noise: the velocity stays
+        # along the body at trim alpha and the pitch moves, so the flight path = +gamma.
+        a = alpha + n_alpha
+        return Start(v * math.cos(a), v * math.sin(a), alpha + gamma,
                      elevator=elevator, throttle=throttle)
 
     # --- Gymnasium API -----------------------------------------------------------------------
@@ -246,7 +260,8 @@ class MXSEnv(gym.Env):
             self._history.append((float(s[0]), float(s[2])))
         # _observe builds a new array each step, so no copy is needed.
         return (self._obs, float(out.reward), bool(out.terminated), truncated,
-                self._info(s, out.terms, reason, False, airspeed, pitch))
+                self._info(s, out.terms, reason, False, airspeed, pitch,
+                           out.success and out.terminated))
 
     def render(self) -> str | np.ndarray | None:
         if self.render_mode is None:

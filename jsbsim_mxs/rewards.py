@@ -26,6 +26,22 @@ climb
 
 Every other step pays 0 (plus the descent waypoint term). Cutting the episode at 1000 steps is left
 to the environment: a cut episode simply gets the ordinary reward of its last step.
+
+Success (MANOEUVRES.md "Success"; the paper has none) is decided on the step that ends the
+episode and carried in ``Outcome.success``:
+
+descent
+    ends by ``x > x_lim`` (no limit broken) having dropped ``z >= 10`` m, with ``k <= 2.25``
+    (end speed at most 1.5 times the start speed).
+hover
+    ends in hover (``110 + z``), or at ``hover_steps`` with pitch within 70..110 deg, body speed
+    ``sqrt(u**2 + w**2) <= 2`` m/s and ``|q| <= 1`` rad/s.
+turnaround
+    ends by ``x < 0``.
+climb
+    ends by ``x > x_lim`` (not by the speed limit) having climbed ``-z >= 15`` m.
+
+An episode cut by the environment (time limit, divergence) never succeeds.
 """
 
 from __future__ import annotations
@@ -53,12 +69,15 @@ class StepState:
 
 @dataclass
 class Outcome:
-    """One step's result; ``reward`` is the sum of the ``end`` and ``waypoint`` terms."""
+    """One step's result; ``reward`` is the sum of the ``end`` and ``waypoint`` terms.
+
+    ``success`` is meaningful on the terminating step only (False on every other step)."""
 
     reward: float
     terminated: bool
     reason: str | None
     terms: dict[str, float]
+    success: bool = False
 
 
 def _finite(name: str, value: object) -> float:
@@ -94,6 +113,13 @@ class _Memory:
 
 
 _PITCH_89 = math.radians(89.0)
+# Success thresholds (MANOEUVRES.md "Success").
+DESCENT_MIN_DROP = 10.0  # m
+DESCENT_MAX_K = 2.25  # end speed at most 1.5x the start speed
+HOVER_PITCH_RANGE = (math.radians(70.0), math.radians(110.0))
+HOVER_MAX_SPEED = 2.0  # m/s, sqrt(u^2 + w^2)
+HOVER_MAX_RATE = 1.0  # rad/s
+CLIMB_MIN_GAIN = 15.0  # m
 _PITCH_M270 = math.radians(-270.0)
 
 
@@ -150,6 +176,7 @@ class Descent(Manoeuvre):
             reason = "pitch_above_89"
         elif s.theta < _PITCH_M270:
             reason = "pitch_below_-270"
+        success = False
         if reason is not None:
             terms["end"] = -1000.0
         elif s.x > self.x_lim:
@@ -159,7 +186,8 @@ class Descent(Manoeuvre):
                 * s.z
                 / (k * (1.0 + self.w_climb * (z_max - s.z)))
             )
-        return Outcome(terms["end"] + waypoint, reason is not None, reason, terms)
+            success = s.z >= DESCENT_MIN_DROP and k <= DESCENT_MAX_K
+        return Outcome(terms["end"] + waypoint, reason is not None, reason, terms, success)
 
 
 _HOVER_THETA_LO = math.radians(85.0)
@@ -184,7 +212,7 @@ class Hover(Manoeuvre):
             and abs(s.w) <= 0.1
         ):
             r = 110.0 + s.z
-            return Outcome(r, True, "hover_reached", {"end": r})
+            return Outcome(r, True, "hover_reached", {"end": r}, True)
         if s.n >= self.hover_steps:
             r = (
                 100.0
@@ -193,7 +221,10 @@ class Hover(Manoeuvre):
                 / (1.0 + abs(s.u))
                 / (1.0 + abs(s.w))
             )
-            return Outcome(r, True, "hover_time", {"end": r})
+            lo, hi = HOVER_PITCH_RANGE
+            success = (lo <= s.theta <= hi and math.hypot(s.u, s.w) <= HOVER_MAX_SPEED
+                       and abs(s.q) <= HOVER_MAX_RATE)
+            return Outcome(r, True, "hover_time", {"end": r}, success)
         return Outcome(0.0, False, None, {"end": 0.0})
 
 
@@ -210,7 +241,7 @@ class Turnaround(Manoeuvre):
             if s.n < 1:
                 raise ValueError(f"n must be >= 1 when the episode ends, got {s.n!r}")
             r = 1.0 + (100.0 / s.n) / (self.w_climb * (1.0 + abs(s.z)))
-            return Outcome(r, True, "turned_around", {"end": r})
+            return Outcome(r, True, "turned_around", {"end": r}, True)
         return Outcome(0.0, False, None, {"end": 0.0})
 
 
@@ -228,7 +259,7 @@ class Climb(Manoeuvre):
         # Reaching x_lim wins over a low speed on the same step.
         if s.x > self.x_lim:
             r = -s.z + 10.0 * (1.0 - self.w_theta * abs(s.theta))
-            return Outcome(r, True, "x_lim", {"end": r})
+            return Outcome(r, True, "x_lim", {"end": r}, -s.z >= CLIMB_MIN_GAIN)
         if s.u < 7.0:
             return Outcome(-100.0, True, "u_below_7", {"end": -100.0})
         return Outcome(0.0, False, None, {"end": 0.0})

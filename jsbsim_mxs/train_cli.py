@@ -17,7 +17,7 @@ OVERRIDES = {
     "depth": "policy.depth", "width": "policy.width", "x_lim": "env.x_lim",
     "u_lim": "env.u_lim", "w_climb": "env.w_climb", "w_theta": "env.w_theta",
     "w_wp": "env.w_wp", "airspeed_noise": "env.airspeed_noise",
-    "gamma_noise": "env.gamma_noise",
+    "alpha_noise": "env.alpha_noise", "gamma_noise": "env.gamma_noise",
 }
 
 
@@ -129,7 +129,7 @@ def add_training_commands(sub: Any) -> None:
     t.add_argument("--depth", type=int, help="hidden layers")
     t.add_argument("--width", type=int, help="units per hidden layer")
     for opt in ("x-lim", "u-lim", "w-climb", "w-theta", "w-wp", "airspeed-noise",
-                "gamma-noise"):
+                "alpha-noise", "gamma-noise"):
         t.add_argument(f"--{opt}", type=float)
     t.add_argument("--waypoints", help="CSV (x,z), TOML or JSON file of waypoints")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

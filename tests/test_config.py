@@ -32,7 +32,8 @@ SB3_PPO_DEFAULTS = {
     "vf_coef": 0.5,
     "max_grad_norm": 0.5,
 }
-COMMON = {"start": "published", "airspeed": 15.0, "airspeed_noise": 0.0, "gamma_noise": 0.0}
+COMMON = {"start": "published", "airspeed": 15.0, "airspeed_noise": 0.0, "alpha_noise": 0.0,
+          "gamma_noise": 0.0}
 COMMON["max_steps"] = 1000
 DESCENT = {"x_lim": 30.0, "u_lim": 25.0, "w_climb": 1.0, "w_theta": 0.0, "w_wp": 0.0}
 DESCENT["waypoints"] = ()
@@ -77,7 +78,7 @@ EXPECTED = {
             "w_theta": 1.0,
             "hover_steps": 250,
             "airspeed_noise": 1.0,
-            "gamma_noise": 0.2,
+            "alpha_noise": 0.2,
         },
         3,
         1_000_000,

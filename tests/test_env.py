@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import jsbsim_mxs  # noqa: F401  (registers jsbsim_mxs/MXS-v0)
+from jsbsim_mxs.env import MXSEnv
 from jsbsim_mxs.fits import load_fits
 from jsbsim_mxs.model import ReferenceModel, published_start
 
@@ -638,3 +639,32 @@ def test_env_flies_like_the_reference_model():
     assert pos_err.max() < 0.05, f"position error {pos_err.max():.4f} m"
     assert pitch_err.max() < 0.5, f"pitch error {pitch_err.max():.3f} deg"
     assert np.hypot(*ref[-1, :2]) > 20.0  # it really flew the 2 s
+
+
+def test_run_g_start_noise_rotates_the_body_velocity() -> None:
+    """Published run G: airspeed 15 +- 1, alpha = trim +- 0.2 rad, pitch left at trim."""
+    from jsbsim_mxs.config import load_preset
+
+    env = MXSEnv(**load_preset("G").env_kwargs())
+    trim_alpha = env._trim[0]
+    alphas, speeds = [], []
+    for seed in range(40):
+        env.reset(seed=seed)
+        s = env.sim.state()
+        speeds.append(math.hypot(s[3], s[5]))
+        alphas.append(math.atan2(s[5], s[3]) - trim_alpha)
+        assert env.sim.pitch == pytest.approx(trim_alpha, abs=1e-9)
+    assert 14.0 <= min(speeds) < 14.5 and 15.5 < max(speeds) <= 16.0
+    assert -0.2 <= min(alphas) < -0.15 and 0.15 < max(alphas) <= 0.2
+
+
+def test_gamma_noise_moves_the_pitch_and_keeps_alpha() -> None:
+    env = MXSEnv("descent", gamma_noise=0.2)
+    trim_alpha = env._trim[0]
+    pitches = []
+    for seed in range(20):
+        env.reset(seed=seed)
+        s = env.sim.state()
+        assert math.atan2(s[5], s[3]) == pytest.approx(trim_alpha, abs=1e-9)
+        pitches.append(env.sim.pitch - trim_alpha)
+    assert max(map(abs, pitches)) <= 0.2 and max(pitches) - min(pitches) > 0.2

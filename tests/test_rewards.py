@@ -258,3 +258,40 @@ def test_make_manoeuvre_unknown_parameter():
         make_manoeuvre("hover", x_lim=30.0)
     with pytest.raises(ValueError, match="u_lim"):
         make_manoeuvre("climb", u_lim=25.0)
+
+
+# ---------------------------------------------------------------- success (MANOEUVRES.md)
+
+
+@pytest.mark.parametrize(("z", "speed", "ok"), [
+    (10.0, 22.5, True),     # exactly 10 m down, exactly 1.5x the start speed
+    (9.99, 15.0, False),    # not deep enough
+    (12.0, 22.51, False),   # too fast at the end (k > 2.25)
+])
+def test_descent_success_needs_depth_and_bounded_speed(z, speed, ok):
+    out = Descent().step(st(x=31.0, z=z, speed=speed))
+    assert out.terminated and out.reason == "x_lim" and out.success is ok
+
+
+def test_descent_failure_never_succeeds():
+    out = Descent().step(st(x=31.0, z=20.0, u=30.0, speed=30.0))
+    assert out.terminated and out.reason == "u_above_u_lim" and not out.success
+    assert not Descent().step(st(x=12.0, z=12.0)).success  # still flying
+
+
+def test_hover_success_in_hover_or_near_it_at_the_time_limit():
+    assert Hover().step(st(theta=math.pi / 2, u=0.0, w=0.0, q=0.0)).success
+    near = st(theta=math.radians(109.0), u=1.2, w=-1.5, q=0.9, n=250)  # |v| 1.92 m/s
+    out = Hover().step(near)
+    assert out.reason == "hover_time" and out.success
+    for bad in (dict(theta=math.radians(111.0)), dict(u=1.5, w=1.5), dict(q=-1.01)):
+        out = Hover().step(st(**{"theta": 1.5, "u": 0.5, "w": 0.5, "q": 0.0, "n": 250, **bad}))
+        assert out.terminated and not out.success, bad
+
+
+def test_turnaround_and_climb_success():
+    assert Turnaround().step(st(x=-0.1, n=400)).success
+    assert Climb().step(st(x=31.0, z=-15.0)).success
+    assert not Climb().step(st(x=31.0, z=-14.9)).success
+    out = Climb().step(st(x=12.0, z=-20.0, u=6.0))
+    assert out.reason == "u_below_7" and not out.success
