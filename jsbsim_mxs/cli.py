@@ -21,6 +21,7 @@ EPILOG = """examples:
   jsbsim-mxs train --preset E          train the paper's climb agent (run E)
   jsbsim-mxs evaluate runs/NAME        fly it again, write CSV, summary and figures
   jsbsim-mxs link runs/G --sequence descent,hover
+  jsbsim-mxs robustness runs/NAME    success and reward over a ladder of wind and start noise
 """
 
 

@@ -67,6 +67,7 @@ def fly_episode(model: Any, env: Any, *, seed: int | None = 0, deterministic: bo
     summary = {
         "manoeuvre": info["manoeuvre"], "steps": n, "end_reason": info["end_reason"],
         "terminated": bool(terminated), "diverged": bool(info["diverged"]),
+        "success": bool(info["success"]),
         "terminal_reward": float(cols["reward"][-1]), "episode_reward": float(total),
         "final_state": {**last, "pitch_deg": math.degrees(cols["pitch"][-1]),
                         "alpha_deg": math.degrees(cols["alpha"][-1]),
@@ -126,6 +127,7 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
         result["manoeuvres"][manoeuvre] = {
             "first_episode": summaries[0], "terminal_reward_mean": float(rewards.mean()),
             "terminal_reward_std": float(rewards.std()),
+            "success_rate": sum(s["success"] for s in summaries) / len(summaries),
             "end_reasons": sorted({s["end_reason"] for s in summaries}),
         }
     (out / "summary.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")

@@ -1,4 +1,4 @@
-"""The training subcommands of `jsbsim-mxs`: train, evaluate, plot, link."""
+"""The training subcommands of `jsbsim-mxs`: train, evaluate, plot, link, robustness."""
 
 from __future__ import annotations
 
@@ -75,8 +75,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     for name, r in result["manoeuvres"].items():
         first = r["first_episode"]
         print(f"{name}: terminal reward {r['terminal_reward_mean']:.3f} ± "
-              f"{r['terminal_reward_std']:.3f} over {args.episodes} episode(s); first episode "
-              f"ended by {first['end_reason']} after {first['steps']} steps")
+              f"{r['terminal_reward_std']:.3f} over {args.episodes} episode(s), success "
+              f"{r['success_rate']:.0%}; first episode ended by {first['end_reason']} after "
+              f"{first['steps']} steps")
     print(f"wrote {Path(args.run) / 'eval'}")
     return 0
 
@@ -104,6 +105,40 @@ def cmd_link(args: argparse.Namespace) -> int:
 
     result = link_run(Path(args.run), [s.strip() for s in args.sequence.split(",") if s.strip()])
     print(json.dumps({k: result[k] for k in ("sequence", "csv", "figures")}))
+    return 0
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    from . import robustness
+
+    def fail(message: str) -> int:
+        print(f"jsbsim-mxs robustness: error: {message}", file=sys.stderr)
+        return 2
+
+    if args.episodes < 1:
+        return fail(f"--episodes must be >= 1, got {args.episodes}")
+    if args.seed < 0:
+        return fail(f"--seed must be >= 0, got {args.seed}")
+    run = Path(args.run)
+    try:
+        if args.levels:
+            levels, source = robustness.load_levels(args.levels), args.levels
+        else:
+            levels, source = robustness.DEFAULT_LADDER, "default ladder"
+        t0 = time.perf_counter()
+        result, episodes = robustness.run_ladder(run, levels, episodes=args.episodes,
+                                                 seed=args.seed, source=source,
+                                                 progress=not args.no_progress)
+    except robustness.LadderError as exc:
+        return fail(str(exc))
+    wall = time.perf_counter() - t0
+    folder = robustness.write_outputs(run, result, episodes)
+    if args.json:
+        print(json.dumps(result, sort_keys=True))
+        return 0
+    print(robustness.format_table(result))
+    print(f"flew {len(episodes)} episodes in {wall:.1f} s; wrote {folder}/robustness.json, "
+          "robustness.csv, robustness.png")
     return 0
 
 
@@ -159,3 +194,19 @@ def add_training_commands(sub: Any) -> None:
     k.add_argument("run")
     k.add_argument("--sequence", default="descent,hover", help="comma-separated (descent,hover)")
     k.set_defaults(func=cmd_link)
+
+    r = sub.add_parser("robustness", help="fly a run through a ladder of wind and start noise",
+                       description="Fly N seeded episodes (seeds SEED, SEED+1, ...) of each "
+                                   "manoeuvre of RUN at every level of a disturbance ladder "
+                                   "(calm, steady wind, up/downdraft, a 1-cosine gust, "
+                                   "turbulence, start noise), deterministic policy, and write "
+                                   "RUN/robustness/robustness.json, .csv and .png.")
+    r.add_argument("run")
+    r.add_argument("--episodes", type=int, default=50, help="episodes per level (50)")
+    r.add_argument("--levels", metavar="FILE",
+                   help="ladder TOML (default: the built-in ladder, written out in "
+                        "jsbsim_mxs/data/ladder.toml to copy)")
+    r.add_argument("--seed", type=int, default=0, help="first episode seed (0)")
+    r.add_argument("--json", action="store_true", help="print robustness.json as the last line")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.set_defaults(func=cmd_robustness)

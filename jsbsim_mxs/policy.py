@@ -1,0 +1,97 @@
+"""A trained PPO policy's deterministic action, computed so that batching cannot change it.
+
+SB3's `predict` runs the network through torch, whose matrix kernels (MKL) are chosen by batch
+size: the same observation gives an action differing in the last float32 bit alone, in a batch of
+2..15 and in a batch of 16 or more (measured with torch 2.13 on this machine: up to 5e-9 rad/s).
+Flying many episodes in lockstep would then not reproduce the episodes flown one at a time.
+`DeterministicPolicy` evaluates the same network (the actor's mean action, clipped to the action
+space, as `predict(deterministic=True)` does) in float64 numpy with a fixed order of operations
+per element: each layer's sum over its inputs is accumulated one input after another, every
+product and addition rounded on its own, so a row's action depends on that row only. It agrees
+with SB3's float32 result to float32 rounding (about 1e-7 relative).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+_ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0)}
+
+
+class PolicyError(ValueError):
+    """The model is not an MLP actor-critic whose deterministic action this module can compute."""
+
+
+def _layer(linear: Any) -> tuple[np.ndarray, np.ndarray]:
+    w = linear.weight.detach().cpu().double().numpy()  # (out, in)
+    return np.ascontiguousarray(w.T), linear.bias.detach().cpu().double().numpy()
+
+
+class DeterministicPolicy:
+    """The deterministic action of an SB3 `MlpPolicy` PPO model, row by row independent."""
+
+    def __init__(self, model: Any) -> None:
+        from gymnasium import spaces
+        from stable_baselines3.common.policies import ActorCriticPolicy
+        from stable_baselines3.common.torch_layers import FlattenExtractor
+        from torch import nn
+
+        policy = model.policy
+        if not isinstance(policy, ActorCriticPolicy) or policy.squash_output or policy.use_sde:
+            raise PolicyError(f"{type(policy).__name__}: only an MlpPolicy actor-critic without "
+                              "squashing or gSDE is supported")
+        obs_space, act_space = policy.observation_space, policy.action_space
+        if not (isinstance(obs_space, spaces.Box) and len(obs_space.shape) == 1
+                and isinstance(act_space, spaces.Box) and len(act_space.shape) == 1
+                and isinstance(policy.pi_features_extractor, FlattenExtractor)):
+            raise PolicyError("only flat Box observations and actions are supported")
+        self.layers: list[tuple[np.ndarray, np.ndarray, Any]] = []
+        modules = list(policy.mlp_extractor.policy_net)
+        i = 0
+        while i < len(modules):
+            lin = modules[i]
+            if not isinstance(lin, nn.Linear):
+                raise PolicyError(f"unsupported layer {type(lin).__name__} in the policy network")
+            act = None
+            if i + 1 < len(modules) and not isinstance(modules[i + 1], nn.Linear):
+                name = type(modules[i + 1]).__name__
+                if name not in _ACTIVATIONS:
+                    raise PolicyError(f"unsupported activation {name} in the policy network")
+                act = _ACTIVATIONS[name]
+                i += 1
+            self.layers.append((*_layer(lin), act))
+            i += 1
+        if not isinstance(policy.action_net, nn.Linear):
+            raise PolicyError("the action head is not a linear layer")
+        self.layers.append((*_layer(policy.action_net), None))
+        self.n_obs = int(obs_space.shape[0])
+        self.low = act_space.low.astype(np.float64)
+        self.high = act_space.high.astype(np.float64)
+
+    def actions(self, obs: np.ndarray) -> np.ndarray:
+        """Actions (N, n_actions) for observations (N, n_obs)."""
+        x = np.asarray(obs, dtype=np.float64)
+        if x.ndim != 2 or x.shape[1] != self.n_obs:
+            raise ValueError(f"observations must have shape (N, {self.n_obs}), got {x.shape}")
+        for wt, b, act in self.layers:
+            # y = b + x_0 w_0 + x_1 w_1 + ..., in that order for every element: no BLAS kernel
+            # whose blocking, and so whose rounding, would depend on the batch size.
+            y = np.repeat(b[None, :], x.shape[0], axis=0)
+            term = np.empty_like(y)
+            for k in range(wt.shape[0]):
+                np.multiply(x[:, k:k + 1], wt[k], out=term)
+                y += term
+            x = y if act is None else act(y)
+        return np.clip(x, self.low, self.high)
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, None]:
+        """SB3's `predict` signature (deterministic only), so `evaluate.fly_episode` takes it."""
+        if not deterministic:
+            raise ValueError("DeterministicPolicy only gives deterministic actions")
+        obs = np.asarray(observation)
+        if obs.ndim == 1:
+            return self.actions(obs[None])[0], None
+        return self.actions(obs), None
