@@ -149,6 +149,11 @@ def plot_comparison(groups: Mapping[str, Sequence[Mapping[str, Any]]], title: st
                     v is not None for v in vs) else np.nan for vs in per_seed]
                 scale = 100.0 if key == "success_rate" else 1.0
                 ax.barh(off, np.array(med) * scale, height=h * 0.9, color=colour, alpha=0.75)
+                if key == "success_rate":
+                    for yi, v in zip(off, med, strict=True):
+                        if np.isfinite(v):
+                            ax.text(101.5, yi, f"{v * scale:.0f}%", va="center", fontsize=8,
+                                    color=colour)  # a column of numbers, clear of the dots
                 for yi, vs in zip(off, per_seed, strict=True):
                     pts = [v * scale for v in vs if v is not None]
                     ax.scatter(pts, [yi] * len(pts), s=10, color="black", zorder=3, lw=0)
@@ -156,7 +161,9 @@ def plot_comparison(groups: Mapping[str, Sequence[Mapping[str, Any]]], title: st
             ax.set_yticks(y, names if ax is ax_s else [])
             ax.set_ylim(-0.6, n - 0.4)
             ax.grid(axis="x", alpha=0.3)
-        ax_s.set_xlim(0, 100)
+        ax_s.set_xlim(0, 111)
+        ax_s.set_xticks([0, 20, 40, 60, 80, 100])
+        ax_s.axvline(100.0, color="#999999", lw=0.8)
         ax_s.set_xlabel("success rate (%)")
         ax_s.set_title(f"{m}: success rate", loc="left", fontsize=10.5)
         vals = np.array([v for label in labels for r in groups[label] for name in names
@@ -166,7 +173,8 @@ def plot_comparison(groups: Mapping[str, Sequence[Mapping[str, Any]]], title: st
         ax_r.set_xlabel("median terminal reward")
         ax_r.set_title(f"{m}: median terminal reward", loc="left", fontsize=10.5)
     handles = [Patch(color=GROUP_COLOURS[i % len(GROUP_COLOURS)], alpha=0.75,
-                     label=f"{label} (bar: median of {len(groups[label])} runs; dot: one run)")
+                     label=f"{label} (bar: median of {len(groups[label])} run"
+                           f"{'s' * (len(groups[label]) > 1)}; dot: one run)")
                for i, label in enumerate(labels)]
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False,
                fontsize=9)

@@ -217,3 +217,38 @@ def test_bad_request_is_a_one_line_error(case: str, run: Path, tmp_path: Path,
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err and needle in err, err
     assert not (copy / "robustness").exists() and not (tmp_path / "nothing").exists()
+
+
+def test_comparison_table_reuses_or_flies_the_ladder(run: Path, ladder: Path,
+                                                     flown: tuple[dict, str], tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture) -> None:
+    import importlib.util
+
+    path = Path(__file__).resolve().parent.parent / "tools" / "robustness_table.py"
+    spec = importlib.util.spec_from_file_location("robustness_table", path)
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    other = tmp_path / "G-copy"
+    shutil.copytree(run, other, ignore=shutil.ignore_patterns("robustness", "tb"))
+    kept = (run / "robustness" / "robustness.json").stat().st_mtime_ns
+    results = tmp_path / "RESULTS.md"
+    results.write_text("# R\n<!-- robustness:t begin (tools/robustness_table.py) -->\nold\n"
+                       "<!-- robustness:t end -->\ntail\n")
+    capsys.readouterr()
+    assert tool.main(["--name", "t", "--group", "nominal", str(run), "--group", "other",
+                      str(other), "--episodes", str(EPISODES), "--seed", str(SEED), "--levels",
+                      str(ladder), "--figures", str(tmp_path / "fig"),
+                      "--results", str(results)]) == 0
+    md = capsys.readouterr().out
+    # The first run's ladder is reused as it is; the copy's is flown, and matches it.
+    assert (run / "robustness" / "robustness.json").stat().st_mtime_ns == kept
+    assert json.loads((other / "robustness" / "robustness.json").read_text())["levels"] == \
+        flown[0]["levels"]
+    assert "| level | nominal: success | nominal: median reward | other: success |" in md
+    calm = flown[0]["levels"][0]["manoeuvres"]["hover"]
+    line = next(s for s in md.splitlines() if s.startswith("| calm |"))
+    assert f"{100 * calm['success_rate']:.0f}%" in line
+    assert f"{calm['terminal_reward']['median']:.2f}" in line
+    assert (tmp_path / "fig" / "robustness_t.png").stat().st_size > 20_000
+    text = results.read_text()
+    assert "old" not in text and text.endswith("tail\n") and "fig/robustness_t.png" in text

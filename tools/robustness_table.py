@@ -1,0 +1,181 @@
+"""Compare groups of runs over the robustness ladder: a markdown table and a figure for RESULTS.md.
+
+Each group is a label and its run folders (one per seed). Every run's robustness/robustness.json
+is read; a run without one, or with one flown over other episodes, seed or levels than asked, is
+flown first (`jsbsim-mxs robustness`). For each manoeuvre and level the table gives, per group,
+the success rate and the median terminal reward, each the median over the group's runs with the
+lowest and highest run in brackets; the figure (docs/figures/robustness_<NAME>.png) shows the
+same with one dot per run. Usage:
+
+    python tools/robustness_table.py --name descent \\
+        --group nominal runs/paper/A-s0 runs/paper/A-s1 runs/paper/A-s2 \\
+        --group randomised runs/wind/A-wind-s0 runs/wind/A-wind-s1 runs/wind/A-wind-s2 \\
+        [--episodes 50] [--seed 0] [--levels FILE] [--figures docs/figures] \\
+        [--results docs/RESULTS.md]
+
+The table is printed; with --results it also replaces the part of that file between
+`<!-- robustness:NAME begin (tools/robustness_table.py) -->` and `<!-- robustness:NAME end -->`
+(add the two markers where the table belongs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import re
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from jsbsim_mxs import robustness
+from jsbsim_mxs.cli import main as cli
+from jsbsim_mxs.robustness_plots import plot_comparison
+
+
+class ToolError(Exception):
+    pass
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        mask = os.umask(0o022)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, path)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+
+
+def _matches(result: Any, levels: tuple[robustness.Level, ...], episodes: int,
+             seed: int) -> bool:
+    try:
+        return (result["episodes"] == episodes and result["seeds"][0] == seed
+                and [{k: lv[k] for k in ("name", "wind", "start_noise")}
+                     for lv in result["levels"]] == [lv.to_json() for lv in levels])
+    except (KeyError, TypeError, IndexError):
+        return False
+
+
+def load_or_fly(run: Path, levels: tuple[robustness.Level, ...], episodes: int, seed: int,
+                levels_file: str | None) -> dict[str, Any]:
+    path = run / robustness.OUT_DIR / "robustness.json"
+    try:
+        result = json.loads(path.read_text())
+    except (OSError, ValueError):
+        result = None
+    if not _matches(result, levels, episodes, seed):
+        print(f"flying the ladder for {run} ...", file=sys.stderr)
+        args = ["robustness", str(run), "--episodes", str(episodes), "--seed", str(seed)]
+        if levels_file:
+            args += ["--levels", levels_file]
+        with contextlib.redirect_stdout(sys.stderr):  # stdout carries the table only
+            code = cli(args)
+        if code != 0:
+            raise ToolError(f"{run}: `jsbsim-mxs robustness` failed (see above)")
+        result = json.loads(path.read_text())
+    return result
+
+
+def _median_range(values: list[float], fmt: str) -> str:
+    if not values:
+        return "—"
+    med = fmt.format(statistics.median(values))
+    lo, hi = fmt.format(min(values)), fmt.format(max(values))
+    return med if lo == hi else f"{med} [{lo}, {hi}]"
+
+
+def table(groups: dict[str, list[dict[str, Any]]], episodes: int, figure: str) -> str:
+    first = next(iter(groups.values()))[0]
+    names = [lv["name"] for lv in first["levels"]]
+    manoeuvres = list(dict.fromkeys(m for rs in groups.values() for r in rs
+                                    for m in r["manoeuvres"]))
+    who = ", ".join(f"{label}: {len(rs)} run{'s' * (len(rs) > 1)}"
+                    for label, rs in groups.items())
+    lines = [f"Over the robustness ladder, {episodes} seeded episodes per level and run ({who}). "
+             "Each cell: the median over a group's runs, then [lowest, highest run] where they "
+             "differ.",
+             ""]
+    for m in manoeuvres:
+        head = ["level"] + [f"{label}: {col}" for label in groups
+                            for col in ("success", "median reward")]
+        lines += [f"**{m}**", "", "| " + " | ".join(head) + " |",
+                  "| " + " | ".join(["---"] * len(head)) + " |"]
+        for name in names:
+            cells = [name]
+            for rs in groups.values():
+                stats = [lv["manoeuvres"][m] for r in rs for lv in r["levels"]
+                         if lv["name"] == name and m in lv["manoeuvres"]]
+                cells.append(_median_range([100 * s["success_rate"] for s in stats], "{:.0f}%"))
+                cells.append(_median_range([s["terminal_reward"]["median"] for s in stats],
+                                           "{:.2f}"))
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    lines.append(f"![Robustness: {' vs '.join(groups)}]({figure})")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--name", required=True, help="figure name: robustness_NAME.png")
+    ap.add_argument("--group", nargs="+", action="append", required=True,
+                    metavar=("LABEL", "RUN"), help="a label and its run folders (repeatable)")
+    ap.add_argument("--episodes", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--levels", help="ladder TOML (default: the built-in ladder)")
+    ap.add_argument("--figures", default="docs/figures")
+    ap.add_argument("--results", help="markdown file whose robustness:NAME markers get the table")
+    args = ap.parse_args(argv)
+    try:
+        if not re.fullmatch(r"[A-Za-z0-9_-]+", args.name):
+            raise ToolError(f"--name must be letters, digits, - or _, got {args.name!r}")
+        if args.episodes < 1 or args.seed < 0:
+            raise ToolError("--episodes must be >= 1 and --seed >= 0")
+        spec: dict[str, list[Path]] = {}
+        for label, *runs in args.group:
+            if not runs:
+                raise ToolError(f"--group {label}: give the group's run folders after its label")
+            if label in spec:
+                raise ToolError(f"--group {label}: the label is used twice")
+            spec[label] = [Path(r) for r in runs]
+        levels = (robustness.load_levels(args.levels) if args.levels
+                  else robustness.DEFAULT_LADDER)
+        groups = {label: [load_or_fly(r, levels, args.episodes, args.seed, args.levels)
+                          for r in runs] for label, runs in spec.items()}
+        figure = Path(args.figures) / f"robustness_{args.name}.png"
+        rel = os.path.relpath(figure, Path(args.results).parent) if args.results else str(figure)
+        md = table(groups, args.episodes, rel)
+        doc = None
+        if args.results:
+            doc = Path(args.results)
+            begin = f"<!-- robustness:{args.name} begin (tools/robustness_table.py) -->"
+            end = f"<!-- robustness:{args.name} end -->"
+            text = doc.read_text() if doc.is_file() else ""
+            if begin not in text or end not in text.partition(begin)[2]:
+                raise ToolError(f"{doc}: add the markers {begin} and {end} where the table goes")
+            head, _, rest = text.partition(begin)
+            doc_text = f"{head}{begin}\n\n{md}\n{end}{rest.partition(end)[2]}"
+        png = plot_comparison(groups, title=f"Robustness over the ladder: "
+                                            f"{' vs '.join(groups)} ({args.episodes} episodes "
+                                            "per level and run)")
+    except (ToolError, robustness.LadderError) as exc:
+        print(f"robustness_table: error: {exc}", file=sys.stderr)
+        return 2
+    _write_atomic(figure, png)
+    if doc is not None:
+        _write_atomic(doc, doc_text.encode())
+        print(f"wrote {doc}", file=sys.stderr)
+    print(f"wrote {figure}", file=sys.stderr)
+    print(md, end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
