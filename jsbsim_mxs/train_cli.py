@@ -201,12 +201,14 @@ def add_training_commands(sub: Any) -> None:
                                    "(calm, steady wind, up/downdraft, a 1-cosine gust, "
                                    "turbulence, start noise), deterministic policy, and write "
                                    "RUN/robustness/robustness.json, .csv and .png.")
-    r.add_argument("run")
-    r.add_argument("--episodes", type=int, default=50, help="episodes per level (50)")
+    r.add_argument("run", help="run folder (model.zip, config.toml)")
+    r.add_argument("--episodes", type=int, default=50, metavar="N",
+                   help="episodes per level and manoeuvre (50)")
     r.add_argument("--levels", metavar="FILE",
                    help="ladder TOML (default: the built-in ladder, written out in "
                         "jsbsim_mxs/data/ladder.toml to copy)")
-    r.add_argument("--seed", type=int, default=0, help="first episode seed (0)")
+    r.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="seed of the first episode; the others follow (0)")
     r.add_argument("--json", action="store_true", help="print robustness.json as the last line")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_robustness)
