@@ -1,36 +1,37 @@
-"""`jsbsim-mxs bench`: how fast JSBSim, the wrapper and the environment run (not a test)."""
+"""`jsbsim-mxs bench`: how fast JSBSim, the wrapper and the environment run (not a test).
+
+`overhead` is JSBSim's own share of an environment step: (frames per step / raw frames per s)
+divided by the time of one env step; 1 would mean the Python side costs nothing.
+"""
 
 from __future__ import annotations
 
+import statistics
 import time
 
 import numpy as np
 
 from . import physics
 
+START = dict(u=15.0, w=0.54, theta=0.036, elevator=-0.068, throttle=0.243)
+MODERATE = {"turbulence": {"model": "dryden", "severity": "moderate"}}
 
-def _raw_frames_per_s(seconds: float) -> float:
-    from .sim import Simulator, Start
 
-    sim = Simulator()
-    sim.reset(Start(15.0, 0.54, 0.036, elevator=-0.068, throttle=0.243))
+def _raw_frames_per_s(sim, seconds: float) -> float:
+    from .sim import Start
+
+    sim.reset(Start(**START))
     run = sim.fdm.run
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         for _ in range(1000):
             run()
         n += 1000
-        sim.reset(Start(15.0, 0.54, 0.036, elevator=-0.068, throttle=0.243))
+        sim.reset(Start(**START))
     return n / (time.perf_counter() - t0)
 
 
-def _env_steps_per_s(seconds: float) -> tuple[float, float]:
-    from .env import MXSEnv
-
-    env = MXSEnv("descent")
-    rng = np.random.default_rng(0)
-    actions = [np.array(a, dtype=np.float32) for a in
-               rng.uniform(env.action_space.low, env.action_space.high, size=(4096, 2))]
+def _env_steps_per_s(env, actions: list[np.ndarray], seconds: float) -> float:
     env.reset(seed=0)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
@@ -39,12 +40,14 @@ def _env_steps_per_s(seconds: float) -> tuple[float, float]:
             if term or trunc:
                 env.reset()
         n += len(actions)
-    steps = n / (time.perf_counter() - t0)
+    return n / (time.perf_counter() - t0)
+
+
+def _reset_us(env, n: int = 2000) -> float:
     t0 = time.perf_counter()
-    for _ in range(2000):
+    for _ in range(n):
         env.reset()
-    reset_us = (time.perf_counter() - t0) / 2000 * 1e6
-    return steps, reset_us
+    return (time.perf_counter() - t0) / n * 1e6
 
 
 def _async_steps_per_s(seconds: float) -> float:
@@ -67,16 +70,38 @@ def _async_steps_per_s(seconds: float) -> float:
     return rate
 
 
-def run(seconds: float = 3.0) -> dict[str, float]:
-    raw = _raw_frames_per_s(seconds)
-    steps, reset_us = _env_steps_per_s(seconds)
+def run(seconds: float = 3.0, trials: int = 5) -> dict[str, float]:
+    """Each figure is the median of `trials` trials of seconds/trials each, the raw, calm and
+    turbulent trials interleaved so that a change in machine load hits all three alike."""
+    from .env import MXSEnv
+    from .sim import Simulator
+
+    sim = Simulator()
+    calm = MXSEnv("descent")
+    turbulent = MXSEnv("descent", wind=MODERATE)
+    rng = np.random.default_rng(0)
+    actions = [np.array(a, dtype=np.float32) for a in
+               rng.uniform(calm.action_space.low, calm.action_space.high, size=(4096, 2))]
     frames = physics.FRAMES_PER_STEP
+    each = seconds / trials
+    raw, steps, turb, overhead = [], [], [], []
+    for _ in range(trials):
+        raw.append(_raw_frames_per_s(sim, each))
+        steps.append(_env_steps_per_s(calm, actions, each))
+        turb.append(_env_steps_per_s(turbulent, actions, each))
+        # JSBSim's share of an env step, from the raw trial just before it.
+        overhead.append((frames / raw[-1]) * steps[-1])
+    med = statistics.median
     return {
-        "raw_frames_per_s": round(raw, 1),
+        "raw_frames_per_s": round(med(raw), 1),
         "frames_per_step": frames,
         "jsbsim_dt_s": physics.JSBSIM_DT,
-        "env_steps_per_s": round(steps, 1),
-        "overhead": round((frames / raw) / (1.0 / steps), 3),
-        "reset_us": round(reset_us, 1),
+        "env_steps_per_s": round(med(steps), 1),
+        "env_steps_per_s_moderate_turbulence": round(med(turb), 1),
+        "turbulence_ratio": round(med(t / c for t, c in zip(turb, steps, strict=True)), 3),
+        "overhead": round(med(overhead), 3),
+        "overhead_range": [round(min(overhead), 3), round(max(overhead), 3)],
+        "trials": trials,
+        "reset_us": round(_reset_us(calm), 1),
         "async2_env_steps_per_s": round(_async_steps_per_s(seconds), 1),
     }

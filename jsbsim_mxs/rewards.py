@@ -24,6 +24,13 @@ climb
     Ends on passing ``x_lim`` with the height gained plus 10 (less a pitch penalty with
     ``w_theta``); ends with -100 if the forward speed drops below 7 m/s first.
 
+In wind, the limits on body velocity (the descent's ``u > u_lim`` and ``u < 0``, the climb's
+``u < 7``) read the air-relative ``u_air``: they stand for the model's validity, which is about
+the air. Positions, heights and the hover's stillness stay ground-relative: the confined space
+is fixed to the ground. The descent's energy ratio ``k`` reads the airspeed: the start is 15 m/s
+of airspeed whatever the wind, so ``k`` is 1 at the start and measures the energy the aircraft
+gained from its dive, not the wind it happens to fly in.
+
 Every other step pays 0 (plus the descent waypoint term). Cutting the episode at 1000 steps is left
 to the environment: a cut episode simply gets the ordinary reward of its last step.
 
@@ -63,8 +70,21 @@ class StepState:
     w: float  # body z velocity, m/s
     theta: float  # continuous longitudinal pitch, rad, in (-pi, pi]
     q: float  # pitch rate, rad/s
-    speed: float  # |v_b|, m/s
+    speed: float  # |v_b|, m/s (ground-relative)
     n: int  # agent steps taken so far in this episode (1 after the first step)
+    # Air-relative body velocities and airspeed (m/s); left out, they are the ground-relative
+    # ones, as in still air.
+    u_air: float | None = None
+    w_air: float | None = None
+    airspeed: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.u_air is None:
+            self.u_air = self.u
+        if self.w_air is None:
+            self.w_air = self.w
+        if self.airspeed is None:
+            self.airspeed = self.speed
 
 
 @dataclass
@@ -161,16 +181,17 @@ class Descent(Manoeuvre):
         waypoint = self.w_wp * sum(
             1.0 / (math.hypot(s.x - xi, s.z - zi) + 0.01) for xi, zi in self.waypoints if s.x <= xi
         )
-        k = s.speed**2 / self.v0**2
+        # Air-relative: the start is v0 of airspeed whatever the wind, so k = 1 at the start.
+        k = s.airspeed**2 / self.v0**2
         terms = {"waypoint": waypoint, "end": 0.0, "k": k, "z_max": z_max}
         # Failures are checked before success, in this order. theta < -270 deg can never hold
         # with theta in (-180, 180] deg; it is kept to match the published definition.
         reason = None
         if s.x < 0.0:
             reason = "x_below_0"
-        elif s.u > self.u_lim:
+        elif s.u_air > self.u_lim:  # the model's validity limits are air-relative
             reason = "u_above_u_lim"
-        elif s.u < 0.0:
+        elif s.u_air < 0.0:
             reason = "u_below_0"
         elif s.theta > _PITCH_89:
             reason = "pitch_above_89"
@@ -260,7 +281,7 @@ class Climb(Manoeuvre):
         if s.x > self.x_lim:
             r = -s.z + 10.0 * (1.0 - self.w_theta * abs(s.theta))
             return Outcome(r, True, "x_lim", {"end": r}, -s.z >= CLIMB_MIN_GAIN)
-        if s.u < 7.0:
+        if s.u_air < 7.0:
             return Outcome(-100.0, True, "u_below_7", {"end": -100.0})
         return Outcome(0.0, False, None, {"end": 0.0})
 

@@ -1,10 +1,13 @@
 """The one place that talks to JSBSim: load the MXS2 once, reset, set controls, step, read state.
 
 `Simulator.step` advances one 0.01 s control step (several JSBSim frames) with the controls
-held. The state is MODEL.md's 13-vector in SI units: world north-east-down position from the start,
-body velocities, the world-to-body quaternion (qi, qj, qk, qw) and body rates. JSBSim's Euler
-pitch stops at +-90 deg, so the wrapper follows a continuous (unwrapped) pitch through loops and
-builds the quaternion from it, which keeps the quaternion continuous as an integrated one would be.
+held. `Simulator.reset` also puts the episode's wind (`jsbsim_mxs.wind.Wind`) into JSBSim's
+own atmosphere model: the start velocities are air-relative, so the aircraft starts at the same
+airspeed and angle of attack whatever the wind. The state is MODEL.md's 13-vector in SI units:
+world north-east-down position from the start, body velocities (ground-relative), the
+world-to-body quaternion (qi, qj, qk, qw) and body rates. JSBSim's Euler pitch stops at
++-90 deg, so the wrapper follows a continuous (unwrapped) pitch through loops and builds the
+quaternion from it, which keeps the quaternion continuous as an integrated one would be.
 """
 
 from __future__ import annotations
@@ -18,12 +21,14 @@ import numpy as np
 
 from . import physics
 from .paths import AIRCRAFT, jsbsim_root
+from .wind import CALM, SEVERITIES, TURB_TYPE, Wind
 
 FT = 0.3048
 LBF = 4.4482216152605
 STATE_NAMES = ("x", "y", "z", "u", "v", "w", "qx", "qy", "qz", "qw", "p", "q", "r")
-ELEVATOR = "fcs/mxs/elevator-rad"
-THROTTLE = "fcs/mxs/throttle-norm"
+ELEVATOR = "fcs/mxs/elevator-cmd-rad"  # commands; the FCS drives the surfaces from them
+THROTTLE = "fcs/throttle-cmd-norm"
+ACTUATOR = "fcs/mxs/actuator-on"
 
 _READ = {
     "x": "position/from-start-neu-n-ft", "y": "position/from-start-neu-e-ft",
@@ -31,7 +36,16 @@ _READ = {
     "w": "velocities/w-fps", "p": "velocities/p-rad_sec", "q": "velocities/q-rad_sec",
     "r": "velocities/r-rad_sec", "theta": "attitude/theta-rad", "psi": "attitude/psi-rad",
     "alpha": "aero/alpha-rad", "vt": "velocities/vt-fps",
+    "wind_n": "atmosphere/total-wind-north-fps", "wind_d": "atmosphere/total-wind-down-fps",
 }
+# FGWinds inputs. The steady wind goes into JSBSim's "gust" vector (atmosphere/gust-*-fps),
+# which, unlike atmosphere/wind-*-fps, is not replaced by the initial condition's wind at
+# run_ic (the initial condition cannot hold a vertical wind).
+_WIND_IN = ("atmosphere/gust-north-fps", "atmosphere/gust-down-fps")
+_COSINE = "atmosphere/cosine-gust/"
+_TURB = ("atmosphere/turb-type", "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
+         "atmosphere/turbulence/milspec/severity")
+_GUST_FRAME_NED = 3  # FGWinds::gfLocal
 
 
 class SimulationError(RuntimeError):
@@ -109,12 +123,33 @@ class Simulator:
         self._pitch = 0.0  # unwrapped pitch, rad
         self._last_pitch = 0.0
         self._h_start_ft = self.h0_ft
+        self.wind: Wind = CALM
+        self._gust_at: float | None = None  # sim time at which the cosine gust is triggered
+        self._gust_until = 0.0  # sim time by which JSBSim's cosine gust has run its course
 
     # --- episode control ---------------------------------------------------------------------
-    def reset(self, start: Start) -> list[float]:
-        """Put the aircraft at `start`, position zero, and return the 13-state."""
+    def reset(self, start: Start, wind: Wind = CALM, turbulence_seed: int = 0) -> list[float]:
+        """Put the aircraft at `start` in `wind`, position zero, and return the 13-state.
+
+        `start.u` and `start.w` are air-relative. With turbulence the start altitude is the
+        turbulence height (JSBSim scales MIL-spec turbulence by altitude above sea level, and
+        our ground is at sea level); otherwise it is `physics.START_ALTITUDE_M`.
+        `turbulence_seed` seeds JSBSim's turbulence stream (atmosphere/randomseed).
+        """
         fdm = self.fdm
+        # No turbulence through the initial condition: JSBSim's Tustin filter divides by the
+        # frame time, which is zero in run_ic (NaN for ever after).
+        fdm[_TURB[2]] = 0
+        if self._gust_until > self.time:
+            self._finish_cosine_gust()
+        self.wind = wind
+        turb = wind.turbulence
+        self.h0_ft = (turb.height if turb else physics.START_ALTITUDE_M) / FT
         theta = wrap(start.theta)
+        # Ground-relative body velocity = air-relative + the wind in body axes (vertical plane).
+        c, s_ = math.cos(theta), math.sin(theta)
+        wu = wind.north * c - wind.down * s_
+        ww = wind.north * s_ + wind.down * c
         # JSBSim stores pitch beyond +-90 deg as 180 - |theta| with roll and yaw of 180 deg.
         flipped = abs(theta) > math.pi / 2
         euler_theta = math.copysign(math.pi, theta) - theta if flipped else theta
@@ -129,11 +164,15 @@ class Simulator:
             ("ic/theta-rad", 0.0), ("ic/phi-deg", 0.0), ("ic/psi-true-deg", 0.0),
             ("ic/lat-gc-deg", 0.0), ("ic/long-gc-deg", 0.0), ("ic/h-sl-ft", self.h0_ft),
             ("ic/phi-deg", flip), ("ic/psi-true-deg", flip), ("ic/theta-rad", euler_theta),
-            ("ic/u-fps", start.u / FT), ("ic/v-fps", 0.0), ("ic/w-fps", start.w / FT),
+            ("ic/u-fps", (start.u + wu) / FT), ("ic/v-fps", 0.0),
+            ("ic/w-fps", (start.w + ww) / FT),
             ("ic/p-rad_sec", 0.0), ("ic/q-rad_sec", start.q), ("ic/r-rad_sec", 0.0),
         ):
             fdm[name] = value
         fdm.reset_to_initial_conditions(0)
+        # After the reset, which zeroes FGWinds' inputs; zero wind leaves every bit as it was.
+        fdm[_WIND_IN[0]] = wind.north / FT
+        fdm[_WIND_IN[1]] = wind.down / FT
         # The reset puts declared properties back to their defaults and restores JSBSim's
         # default integrators, so controls and integrators go on after it.
         self.set_controls(start.elevator, start.throttle)
@@ -143,11 +182,27 @@ class Simulator:
         # so it runs twice: the second seeds it with this start's own accelerations.
         fdm.run_ic()
         fdm.run_ic()
+        self._set_turbulence(turb, turbulence_seed)
+        self._gust_at = None
+        self._gust_until = 0.0
+        if wind.gust is not None:
+            g = wind.gust
+            for name, value in (("startup-duration-sec", g.rise), ("steady-duration-sec", g.hold),
+                                ("end-duration-sec", g.fall), ("frame", _GUST_FRAME_NED),
+                                ("magnitude-ft_sec", math.hypot(g.north, g.down) / FT),
+                                ("X-velocity-ft_sec", g.north), ("Y-velocity-ft_sec", 0.0),
+                                ("Z-velocity-ft_sec", g.down)):
+                fdm[_COSINE + name] = value
+            self._gust_at = g.start
         # Height is measured from where JSBSim put the start, so z starts at exactly zero.
         self._h_start_ft = self._node["h"].get_double_value()
         self._last_pitch = theta
         self._pitch = self._continuous_pitch()
         return self.state()
+
+    def set_actuator(self, on: bool) -> None:
+        """Route the elevator through the aircraft's servo model (lag and rate limit) or not."""
+        self.fdm[ACTUATOR] = 1.0 if on else 0.0
 
     def set_controls(self, elevator: float, throttle: float) -> None:
         """Elevator in rad (positive trailing edge up, nose-up), throttle 0..1.
@@ -161,10 +216,60 @@ class Simulator:
     def step(self) -> list[float]:
         """Advance one control step with the controls held; return the 13-state."""
         run = self.fdm.run
-        for _ in range(self.frames_per_step):
-            run()
+        if self._gust_at is None:
+            for _ in range(self.frames_per_step):
+                run()
+        else:
+            for _ in range(self.frames_per_step):
+                if self._gust_at is not None:
+                    self._maybe_start_gust()
+                run()
         self._pitch = self._continuous_pitch()
         return self.state()
+
+    # --- wind --------------------------------------------------------------------------------
+    def _set_turbulence(self, turb, seed: int) -> None:
+        fdm = self.fdm
+        if turb is None:
+            # JSBSim's defaults: MIL-spec type with severity 0, which disables it.
+            fdm[_TURB[0]], fdm[_TURB[1]], fdm[_TURB[2]] = TURB_TYPE["dryden"], 0.0, 0
+            return
+        w20, index = SEVERITIES[turb.severity]
+        fdm["atmosphere/randomseed"] = int(seed)
+        fdm[_TURB[0]], fdm[_TURB[1]], fdm[_TURB[2]] = TURB_TYPE[turb.model], w20 / FT, index
+
+    def _maybe_start_gust(self) -> None:
+        # Triggered before the first frame at or after the gust's start time, so JSBSim's
+        # profile runs from there (to within one 2.5 ms frame).
+        t = self.fdm.get_sim_time()
+        if t >= self._gust_at - 1e-9:
+            g = self.wind.gust
+            self.fdm[_COSINE + "start"] = 1
+            self._gust_at = None
+            self._gust_until = t + g.rise + g.hold + g.fall + 2 * self.fdm.get_delta_t()
+
+    def _finish_cosine_gust(self) -> None:
+        # JSBSim keeps a running gust's direction until the gust ends, and a reset does not
+        # clear it; one frame with (near) zero durations ends it, so the next gust starts clean.
+        fdm = self.fdm
+        for name in ("startup-duration-sec", "steady-duration-sec", "end-duration-sec"):
+            fdm[_COSINE + name] = 1e-9
+        fdm[_COSINE + "start"] = 1
+        fdm.run()
+        self._gust_until = 0.0
+
+    def wind_now(self) -> tuple[float, float]:
+        """Total wind (north, down) in m/s at the aircraft, as JSBSim computed it last frame."""
+        g = self._get
+        return g["wind_n"]() * FT, g["wind_d"]() * FT
+
+    def air_velocity(self, s: list[float]) -> tuple[float, float]:
+        """Air-relative body velocities (u, w) in m/s for the state `s` from `state()`."""
+        n, d = self.wind_now()
+        if n == 0.0 and d == 0.0:
+            return s[3], s[5]
+        c, sn = math.cos(self._pitch), math.sin(self._pitch)
+        return s[3] - (n * c - d * sn), s[5] - (n * sn + d * c)
 
     # --- reading -----------------------------------------------------------------------------
     def _continuous_pitch(self) -> float:

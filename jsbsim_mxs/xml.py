@@ -34,9 +34,22 @@ TAIL_RANGE_DEG = 200.0
 THROTTLE_STEP = 0.025
 AIRSPEED_MAX_MPS = 60.0
 
+# Surface positions the aerodynamics read (outputs of the flight control system) ...
 ELEVATOR = "fcs/mxs/elevator-rad"
 THROTTLE = "fcs/mxs/throttle-norm"
+# ... and the commands that drive them. The elevator command is in the model's own sign
+# (positive = trailing edge up = nose up); JSBSim's standard normalised commands are summed in
+# with JSBSim's sign (positive = nose down), so JSBSim's trim and autopilot systems work too.
+ELEVATOR_CMD = "fcs/mxs/elevator-cmd-rad"
+THROTTLE_CMD = "fcs/throttle-cmd-norm"
+ACTUATOR_SWITCH = "fcs/mxs/actuator-on"
 ALPHA = "aero/alpha-rad"
+#: Aerodynamic pitch rate: body rate less the rotational turbulence, so turbulence reaches the tail.
+PITCH_RATE_AERO = "velocities/q-aero-rad_sec"
+#: The optional elevator servo (off unless ACTUATOR_SWITCH is 1): a first-order lag and a rate
+#: limit typical of a hobby micro servo (0.1 s per 60 deg); not measured on the MXS2.
+SERVO_TIME_CONSTANT_S = 0.04
+SERVO_RATE_LIMIT_DPS = 600.0
 
 
 def _num(v: float) -> str:
@@ -146,11 +159,19 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None) -> bytes:
     g, m, e = fits.geometry, fits.mass, fits.elevator
     root = etree.Element("fdm_config", name=fits.name, version="2.0", release="PRODUCTION")
     root.append(etree.Comment(_header(fits, f"{fits.description}: JSBSim aircraft.") + f"""
-  Controls (write them directly; there is no FCS):
-    {ELEVATOR}   elevator angle in rad, POSITIVE = TRAILING EDGE UP, which makes a
+  Controls, through the <flight_control> section below:
+    {ELEVATOR_CMD}  elevator command in rad, POSITIVE = TRAILING EDGE UP, which makes a
                  nose-UP pitching moment (opposite to the usual convention). The published
                  agents keep it within +-{e.limit_deg:g} deg; nothing here clips it.
-    {THROTTLE}   throttle, 0..1 (the thrust fit goes negative at low throttle and airspeed).
+    fcs/elevator-cmd-norm, fcs/pitch-trim-cmd-norm  JSBSim's standard commands, added in
+                 with JSBSim's sign: +1 = {e.limit_deg:g} deg trailing edge DOWN (nose down).
+    {THROTTLE_CMD}  throttle, 0..1 (the thrust fit goes negative at low throttle and airspeed).
+    {ACTUATOR_SWITCH}  0 (default): ideal surfaces, as the published agents flew; 1: the
+                 elevator goes through a servo with a {SERVO_TIME_CONSTANT_S:g} s lag and a
+                 {SERVO_RATE_LIMIT_DPS:g} deg/s rate limit.
+  Surface positions: {ELEVATOR} (rad, same sign) and {THROTTLE}.
+  The aerodynamics read air-relative quantities only (true airspeed, alpha, and the
+  aerodynamic pitch rate), so JSBSim's winds, gusts and turbulence act on them.
   Physics: only the longitudinal model exists (no lateral forces or moments, no ground
   reactions). Dynamic pressure uses the constant density of the fits file, not JSBSim's
   atmosphere. The planet below is a non-rotating sphere {physics.PLANET_RADIUS_M:g} m in
@@ -193,10 +214,9 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None) -> bytes:
     _location(mb, "CG", 0.0)
 
     _el(root, "ground_reactions")
+    _flight_control(root, math.radians(e.limit_deg))
 
     ext = _el(root, "external_reactions")
-    _el(ext, "property", ELEVATOR, value="0")
-    _el(ext, "property", THROTTLE, value="0")
     force = _el(ext, "force", name="thrust", frame="BODY")
     fn = _el(force, "function", name="propulsion/mxs/thrust-lbf")
     _el(fn, "description", "Thrust fit T(throttle, airspeed), tabulated in N, along body x "
@@ -263,7 +283,7 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None) -> bytes:
     _prop(p, "velocities/vt-fps")
     _prop(_el(p, "sin"), "aero/mxs/alpha-tail-rad")
     p = _el(num, "product")
-    _prop(p, "velocities/q-rad_sec")
+    _prop(p, PITCH_RATE_AERO)
     _val(p, x_t_ft)
     p = _el(at2, "product")
     _prop(p, "velocities/vt-fps")
@@ -335,6 +355,37 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None) -> bytes:
     return _serialise(root)
 
 
+def _flight_control(root: etree._Element, limit_rad: float) -> None:
+    """Commands -> (optional servo) -> surface positions. With the servo off and JSBSim's norm
+    commands at zero, every stage passes its input through unchanged, to the last bit."""
+    fcs = _el(root, "flight_control", name="mxs2")
+    for name in (ELEVATOR_CMD, THROTTLE_CMD, ACTUATOR_SWITCH):
+        _el(fcs, "property", name, value="0")
+    pitch = _el(fcs, "channel", name="Pitch")
+    norm = _el(pitch, "summer", name="fcs/mxs/elevator-norm-sum")
+    _el(norm, "input", "fcs/elevator-cmd-norm")
+    _el(norm, "input", "fcs/pitch-trim-cmd-norm")
+    gain = _el(pitch, "pure_gain", name="fcs/mxs/elevator-norm-rad")
+    _el(gain, "input", "fcs/mxs/elevator-norm-sum")
+    _el(gain, "gain", _num(-limit_rad))
+    total = _el(pitch, "summer", name="fcs/mxs/elevator-demand-rad")
+    _el(total, "input", ELEVATOR_CMD)
+    _el(total, "input", "fcs/mxs/elevator-norm-rad")
+    servo = _el(pitch, "actuator", name="fcs/mxs/elevator-servo-rad")
+    _el(servo, "input", "fcs/mxs/elevator-demand-rad")
+    _el(servo, "lag", _num(1.0 / SERVO_TIME_CONSTANT_S))
+    _el(servo, "rate_limit", _num(math.radians(SERVO_RATE_LIMIT_DPS)))
+    switch = _el(pitch, "switch", name="fcs/mxs/elevator-switch")
+    _el(switch, "default", value="fcs/mxs/elevator-demand-rad")
+    _el(switch, "test", f"{ACTUATOR_SWITCH} == 1", logic="AND", value="fcs/mxs/elevator-servo-rad")
+    _el(switch, "output", ELEVATOR)
+    throttle = _el(fcs, "channel", name="Throttle")
+    thr = _el(throttle, "pure_gain", name="fcs/mxs/throttle-pass")
+    _el(thr, "input", THROTTLE_CMD)
+    _el(thr, "gain", "1")
+    _el(thr, "output", THROTTLE)
+
+
 def _serialise(root: etree._Element) -> bytes:
     etree.indent(root, space="  ")
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
@@ -380,16 +431,16 @@ def script_xml(fits: Fits, name: str) -> bytes:
     for prop, v in physics.INTEGRATORS.items():
         _el(run, "property", prop, value=str(v))
     eta0 = math.radians(trim.elevator_deg)
-    _el(run, "property", ELEVATOR, value=_num(eta0))
-    _el(run, "property", THROTTLE, value=_num(trim.throttle))
+    _el(run, "property", ELEVATOR_CMD, value=_num(eta0))
+    _el(run, "property", THROTTLE_CMD, value=_num(trim.throttle))
     for i, (time, d_eta_deg, eta_deg) in enumerate(events):
         ev = _el(run, "event", name=f"step {i + 1}")
         _el(ev, "condition", f"simulation/sim-time-sec ge {_num(time)}")
         if eta_deg is not None:  # absolute elevator with full throttle
-            _el(ev, "set", name=ELEVATOR, value=_num(math.radians(eta_deg)))
-            _el(ev, "set", name=THROTTLE, value="1")
+            _el(ev, "set", name=ELEVATOR_CMD, value=_num(math.radians(eta_deg)))
+            _el(ev, "set", name=THROTTLE_CMD, value="1")
         else:
-            _el(ev, "set", name=ELEVATOR, value=_num(eta0 + math.radians(d_eta_deg)))
+            _el(ev, "set", name=ELEVATOR_CMD, value=_num(eta0 + math.radians(d_eta_deg)))
     out = _el(root, "output", name=f"{name}.csv", type="CSV", rate="100")
     for prop in ("position/from-start-neu-n-ft", "position/h-sl-ft", "velocities/u-fps",
                  "velocities/w-fps", "velocities/q-rad_sec", "attitude/theta-rad",

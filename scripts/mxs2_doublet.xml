@@ -14,19 +14,19 @@
     <property value="5">simulation/integrator/rate/translational</property>
     <property value="5">simulation/integrator/position/rotational</property>
     <property value="5">simulation/integrator/position/translational</property>
-    <property value="-0.06798800354">fcs/mxs/elevator-rad</property>
-    <property value="0.2432951151">fcs/mxs/throttle-norm</property>
+    <property value="-0.06798800354">fcs/mxs/elevator-cmd-rad</property>
+    <property value="0.2432951151">fcs/throttle-cmd-norm</property>
     <event name="step 1">
       <condition>simulation/sim-time-sec ge 1</condition>
-      <set name="fcs/mxs/elevator-rad" value="0.01927845906"/>
+      <set name="fcs/mxs/elevator-cmd-rad" value="0.01927845906"/>
     </event>
     <event name="step 2">
       <condition>simulation/sim-time-sec ge 1.5</condition>
-      <set name="fcs/mxs/elevator-rad" value="-0.1552544661"/>
+      <set name="fcs/mxs/elevator-cmd-rad" value="-0.1552544661"/>
     </event>
     <event name="step 3">
       <condition>simulation/sim-time-sec ge 2</condition>
-      <set name="fcs/mxs/elevator-rad" value="-0.06798800354"/>
+      <set name="fcs/mxs/elevator-cmd-rad" value="-0.06798800354"/>
     </event>
   </run>
   <output name="mxs2_doublet.csv" type="CSV" rate="100">

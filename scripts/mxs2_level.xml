@@ -14,8 +14,8 @@
     <property value="5">simulation/integrator/rate/translational</property>
     <property value="5">simulation/integrator/position/rotational</property>
     <property value="5">simulation/integrator/position/translational</property>
-    <property value="-0.06798800354">fcs/mxs/elevator-rad</property>
-    <property value="0.2432951151">fcs/mxs/throttle-norm</property>
+    <property value="-0.06798800354">fcs/mxs/elevator-cmd-rad</property>
+    <property value="0.2432951151">fcs/throttle-cmd-norm</property>
   </run>
   <output name="mxs2_level.csv" type="CSV" rate="100">
     <property>position/from-start-neu-n-ft</property>

@@ -14,12 +14,12 @@
     <property value="5">simulation/integrator/rate/translational</property>
     <property value="5">simulation/integrator/position/rotational</property>
     <property value="5">simulation/integrator/position/translational</property>
-    <property value="-0.06798800354">fcs/mxs/elevator-rad</property>
-    <property value="0.2432951151">fcs/mxs/throttle-norm</property>
+    <property value="-0.06798800354">fcs/mxs/elevator-cmd-rad</property>
+    <property value="0.2432951151">fcs/throttle-cmd-norm</property>
     <event name="step 1">
       <condition>simulation/sim-time-sec ge 0.5</condition>
-      <set name="fcs/mxs/elevator-rad" value="0.5235987756"/>
-      <set name="fcs/mxs/throttle-norm" value="1"/>
+      <set name="fcs/mxs/elevator-cmd-rad" value="0.5235987756"/>
+      <set name="fcs/throttle-cmd-norm" value="1"/>
     </event>
   </run>
   <output name="mxs2_pullup.csv" type="CSV" rate="100">

@@ -420,7 +420,8 @@ def test_linking_start_from_a_given_state():
 @pytest.mark.parametrize("theta", [2.5, -2.5, 3.0])
 def test_linking_start_beyond_90_degrees(theta):
     # JSBSim stores such a pitch as flipped Euler angles; the env must give it back unflipped.
-    env = make()
+    # (hover: the descent would end at once, nose up beyond 89 deg)
+    env = make(manoeuvre="hover")
     obs, info = env.reset(options={"state": {"u": 10.0, "w": 2.0, "theta": theta, "q": 0.3}})
     assert info["pitch"] == pytest.approx(theta, abs=1e-9)
     assert obs[U] == pytest.approx(10.0, abs=1e-6) and obs[W] == pytest.approx(2.0, abs=1e-6)
@@ -492,11 +493,15 @@ def test_divergence_by_position_bound_truncates_with_finite_obs():
 
 
 def test_divergence_by_airspeed_truncates_with_finite_obs():
-    # A start above the model's 60 m/s validity, in a steep dive at full throttle.
-    # (The brief's start at 59.5 m/s does not get above 60 m/s: at that speed the thrust fit is
+    # Starts above the model's 60 m/s validity are refused, so a sharp 10 m/s updraft gust
+    # takes a 55 m/s start, diving nose down, past it within the first step.
+    # (A start at 59.5 m/s does not get above 60 m/s by itself: at that speed the thrust fit is
     # -21.8 N at full throttle and the drag 38 N, so the aircraft decelerates at ~5 g.)
+    with pytest.raises(ValueError, match="outside the envelope: airspeed 65"):
+        MXSEnv("turnaround").reset(options={"state": {"u": 65.0, "w": 0.0, "theta": -1.5}})
     env = make(manoeuvre="turnaround")
-    obs0, _ = env.reset(options={"state": {"u": 65.0, "w": 0.0, "theta": -1.5}})
+    gust = {"gust": {"down": -10.0, "start": 0.0, "rise": 0.01, "hold": 1.0, "fall": 0.5}}
+    obs0, _ = env.reset(options={"state": {"u": 55.0, "w": 0.0, "theta": -1.5}, "wind": gust})
     obs, r, term, trunc, info = env.step(np.array([0.0, 1.0], np.float32))
     assert trunc and not term
     assert info["diverged"] is True and info["end_reason"] == "diverged"

@@ -28,4 +28,5 @@ def test_soak_20000_steps_is_clean():
     assert summary["nonfinite_reward"] == 0, detail
     assert summary["episodes"] > 20, detail  # it really cycled through resets and configs
     assert summary["linking_starts"] > 0 and summary["wild_actions"] > 0, detail
+    assert summary["refused_starts"] > 0 and summary["accepted_bad_starts"] == 0, detail
     assert proc.returncode == 0, detail

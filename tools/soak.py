@@ -49,6 +49,16 @@ CONFIGS: list[dict] = [
     {"manoeuvre": "climb", "start": "trim", "airspeed": 20.0},
     {"manoeuvre": "hover", "airspeed_noise": 1.0, "gamma_noise": 0.2, "render_mode": "ansi"},
     {"manoeuvre": "turnaround", "max_steps": 300, "w_climb": 2.0},
+    {"manoeuvres": ["hover", "descent"], "reduced_observation": True, "airspeed_noise": 1.0,
+     "alpha_noise": 0.2, "air_data": True,
+     "wind_randomisation": {"steady": {"north": [-3, 3], "down": [-1, 1]},
+                            "gust": {"probability": 0.5, "north": [-2, 2], "down": [-2, 2],
+                                     "start": [0, 5], "rise": [0.1, 1], "hold": [0, 1],
+                                     "fall": [0.1, 1]},
+                            "turbulence": {"model": "tustin",
+                                           "severity": ["none", "light", "severe"]}}},
+    {"manoeuvre": "climb", "reduced_observation": True, "actuator": True,
+     "wind": {"steady": {"north": -5.0}, "turbulence": {"severity": "moderate"}}},
 ]
 STYLES = ("uniform", "held", "bang", "trim")
 MAX_TRACEBACKS = 5
@@ -60,6 +70,7 @@ class Soak:
         self.reset_every = reset_every
         self.envs = [gym.make(ENV_ID, **cfg) for cfg in CONFIGS]
         self.counts = {"steps": 0, "episodes": 0, "exceptions": 0, "nonfinite_obs": 0,
+                       "refused_starts": 0, "accepted_bad_starts": 0,
                        "nonfinite_reward": 0, "obs_out_of_space": 0, "diverged": 0,
                        "linking_starts": 0, "start_mismatch": 0, "seeded_resets": 0,
                        "wild_actions": 0}
@@ -91,12 +102,17 @@ class Soak:
             theta = r.choice([math.pi / 2, -math.pi / 2, math.pi, -math.pi, 0.0])
         state = {"u": r.uniform(-5.0, 40.0), "w": r.uniform(-20.0, 20.0),
                  "theta": theta, "q": r.uniform(-5.0, 5.0)}
-        if r.random() < 0.03:  # above the model's 60 m/s: the env must call the next step diverged
-            state["u"] = float(r.uniform(61.0, 90.0))
         if r.random() < 0.5:
-            state["elevator"] = r.uniform(-0.6, 0.6)  # beyond ±30°: the env clamps it
-            state["throttle"] = r.uniform(-0.2, 1.2)
+            state["elevator"] = r.uniform(-0.52, 0.52)
+            state["throttle"] = r.uniform(0.0, 1.0)
+        if r.random() < 0.03:  # outside the envelope: the env must refuse it with ValueError
+            state[str(r.choice(["u", "elevator", "throttle"]))] = float(r.choice([61.0, 0.6, 1.2]))
         return {k: float(v) for k, v in state.items()}
+
+    @staticmethod
+    def outside_envelope(state: dict[str, float]) -> bool:
+        return (math.hypot(state["u"], state["w"]) > 60.0 or abs(state.get("elevator", 0)) > 0.5236
+                or not 0.0 <= state.get("throttle", 0.5) <= 1.0)
 
     def action(self, style: str, held: np.ndarray, trim_throttle: float) -> np.ndarray:
         r = self.rng
@@ -130,20 +146,31 @@ class Soak:
             self.counts["linking_starts"] += 1
         if "manoeuvres" in cfg and r.random() < 0.3:
             options["manoeuvre"] = str(r.choice(cfg["manoeuvres"]))
+        refuse = "state" in options and self.outside_envelope(options["state"])
         try:
             obs, info = env.reset(seed=seed, options=options or None)
+        except ValueError:
+            if not refuse:
+                self.exception("reset", cfg, {"seed": seed, "options": options})
+            else:
+                self.counts["refused_starts"] += 1
+            return None
         except Exception:
             self.exception("reset", cfg, {"seed": seed, "options": options})
             return None
+        if refuse:
+            self.counts["accepted_bad_starts"] += 1
         self.counts["episodes"] += 1
         self.check_obs(env, obs)
         st = options.get("state")
         if st is not None:
-            # The start must be the one asked for (pitch modulo 2π, body velocities).
+            # The start must be the one asked for (pitch modulo 2π, body velocities; in wind
+            # the asked velocities are air-relative and the observed ones not, so pitch only).
             dpitch = math.remainder(float(info["pitch"]) - st["theta"], 2 * math.pi)
             iu, iw = (2, 3) if cfg.get("reduced_observation") else (3, 5)
-            if (abs(dpitch) > 1e-6 or abs(float(obs[iu]) - st["u"]) > 1e-4
-                    or abs(float(obs[iw]) - st["w"]) > 1e-4):
+            calm = not info.get("wind_spec")
+            if (abs(dpitch) > 1e-6 or (calm and abs(float(obs[iu]) - st["u"]) > 1e-4)
+                    or (calm and abs(float(obs[iw]) - st["w"]) > 1e-4)):
                 self.counts["start_mismatch"] += 1
                 if self.counts["start_mismatch"] <= MAX_TRACEBACKS:
                     print(f"--- start mismatch (config {cfg}): asked {st}, got pitch "
@@ -229,7 +256,8 @@ def main(argv: list[str] | None = None) -> int:
     warnings.filterwarnings("ignore", message=".*we recommend using a symmetric and normalized")
     summary = Soak(args.seed, args.reset_every).run(args.steps)
     print(json.dumps(summary), flush=True)
-    bad = summary["exceptions"] + summary["nonfinite_obs"] + summary["nonfinite_reward"]
+    bad = (summary["exceptions"] + summary["nonfinite_obs"] + summary["nonfinite_reward"]
+           + summary["accepted_bad_starts"])
     return 1 if bad > 0 else 0
 
 

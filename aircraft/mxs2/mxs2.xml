@@ -7,11 +7,19 @@
   elevator airspeed mode: published
   Do not edit: change the fits file and regenerate.
 
-  Controls (write them directly; there is no FCS):
-    fcs/mxs/elevator-rad   elevator angle in rad, POSITIVE = TRAILING EDGE UP, which makes a
+  Controls, through the <flight_control> section below:
+    fcs/mxs/elevator-cmd-rad  elevator command in rad, POSITIVE = TRAILING EDGE UP, which makes a
                  nose-UP pitching moment (opposite to the usual convention). The published
                  agents keep it within +-30 deg; nothing here clips it.
-    fcs/mxs/throttle-norm   throttle, 0..1 (the thrust fit goes negative at low throttle and airspeed).
+    fcs/elevator-cmd-norm, fcs/pitch-trim-cmd-norm  JSBSim's standard commands, added in
+                 with JSBSim's sign: +1 = 30 deg trailing edge DOWN (nose down).
+    fcs/throttle-cmd-norm  throttle, 0..1 (the thrust fit goes negative at low throttle and airspeed).
+    fcs/mxs/actuator-on  0 (default): ideal surfaces, as the published agents flew; 1: the
+                 elevator goes through a servo with a 0.04 s lag and a
+                 600 deg/s rate limit.
+  Surface positions: fcs/mxs/elevator-rad (rad, same sign) and fcs/mxs/throttle-norm.
+  The aerodynamics read air-relative quantities only (true airspeed, alpha, and the
+  aerodynamic pitch rate), so JSBSim's winds, gusts and turbulence act on them.
   Physics: only the longitudinal model exists (no lateral forces or moments, no ground
   reactions). Dynamic pressure uses the constant density of the fits file, not JSBSim's
   atmosphere. The planet below is a non-rotating sphere 6.371e+08 m in
@@ -61,9 +69,43 @@
     </location>
   </mass_balance>
   <ground_reactions/>
+  <flight_control name="mxs2">
+    <property value="0">fcs/mxs/elevator-cmd-rad</property>
+    <property value="0">fcs/throttle-cmd-norm</property>
+    <property value="0">fcs/mxs/actuator-on</property>
+    <channel name="Pitch">
+      <summer name="fcs/mxs/elevator-norm-sum">
+        <input>fcs/elevator-cmd-norm</input>
+        <input>fcs/pitch-trim-cmd-norm</input>
+      </summer>
+      <pure_gain name="fcs/mxs/elevator-norm-rad">
+        <input>fcs/mxs/elevator-norm-sum</input>
+        <gain>-0.5235987756</gain>
+      </pure_gain>
+      <summer name="fcs/mxs/elevator-demand-rad">
+        <input>fcs/mxs/elevator-cmd-rad</input>
+        <input>fcs/mxs/elevator-norm-rad</input>
+      </summer>
+      <actuator name="fcs/mxs/elevator-servo-rad">
+        <input>fcs/mxs/elevator-demand-rad</input>
+        <lag>25</lag>
+        <rate_limit>10.47197551</rate_limit>
+      </actuator>
+      <switch name="fcs/mxs/elevator-switch">
+        <default value="fcs/mxs/elevator-demand-rad"/>
+        <test logic="AND" value="fcs/mxs/elevator-servo-rad">fcs/mxs/actuator-on == 1</test>
+        <output>fcs/mxs/elevator-rad</output>
+      </switch>
+    </channel>
+    <channel name="Throttle">
+      <pure_gain name="fcs/mxs/throttle-pass">
+        <input>fcs/throttle-cmd-norm</input>
+        <gain>1</gain>
+        <output>fcs/mxs/throttle-norm</output>
+      </pure_gain>
+    </channel>
+  </flight_control>
   <external_reactions>
-    <property value="0">fcs/mxs/elevator-rad</property>
-    <property value="0">fcs/mxs/throttle-norm</property>
     <force name="thrust" frame="BODY">
       <function name="propulsion/mxs/thrust-lbf">
         <description>Thrust fit T(throttle, airspeed), tabulated in N, along body x through the centre of mass</description>
@@ -6866,7 +6908,7 @@
             </sin>
           </product>
           <product>
-            <property>velocities/q-rad_sec</property>
+            <property>velocities/q-aero-rad_sec</property>
             <value>-1.759350394</value>
           </product>
         </difference>
