@@ -48,10 +48,6 @@ OUT_DIR = "robustness"
 BATCH = 50  # envs flown in lockstep at most (each holds a JSBSim instance)
 
 NOISE_KEYS = ("airspeed_noise", "alpha_noise", "gamma_noise")
-TURBULENCE_MODELS = ("dryden", "tustin")
-SEVERITIES = ("light", "moderate", "severe")
-MAX_WIND = 20.0  # m/s per component: more than the 15 m/s the aircraft flies at
-MAX_ANGLE_NOISE = 1.0  # rad
 TURBULENCE_HEIGHT = 30.0  # m, a low-level flight
 CSV_COLUMNS = ("level", "manoeuvre", "seed", "success", "terminal_reward", "end_reason",
                "steps")
@@ -112,40 +108,15 @@ def _table(where: str, value: Any, allowed: Sequence[str]) -> dict[str, Any]:
     return value
 
 
-def _wind_speed(where: str, v: Any) -> float:
-    return _number(where, v, lambda x: abs(x) <= MAX_WIND, f"a number within ±{MAX_WIND:g} m/s")
-
-
 def parse_wind(where: str, value: Any) -> dict[str, dict[str, Any]]:
-    """Check a wind SPEC and write it out in full (missing components 0, height 30 m)."""
-    spec = _table(where, value, ("steady", "gust", "turbulence"))
-    out: dict[str, dict[str, Any]] = {}
-    if "steady" in spec:
-        s = _table(f"{where}.steady", spec["steady"], ("north", "down"))
-        out["steady"] = {k: _wind_speed(f"{where}.steady.{k}", s.get(k, 0.0))
-                         for k in ("north", "down")}
-    if "gust" in spec:
-        w = f"{where}.gust"
-        g = _table(w, spec["gust"], ("north", "down", "start", "rise", "hold", "fall"))
-        gust = {k: _wind_speed(f"{w}.{k}", g.get(k, 0.0)) for k in ("north", "down")}
-        for k in ("start", "rise", "hold", "fall"):
-            if k not in g:
-                raise LadderError(f"{w}: missing key {k!r} (seconds)")
-            positive = k in ("rise", "fall")
-            gust[k] = _number(f"{w}.{k}", g[k], (lambda x: x > 0) if positive else
-                              (lambda x: x >= 0), "a time > 0 s" if positive else "a time >= 0 s")
-        out["gust"] = gust
-    if "turbulence" in spec:
-        w = f"{where}.turbulence"
-        t = _table(w, spec["turbulence"], ("model", "severity", "height"))
-        for k, choices in (("model", TURBULENCE_MODELS), ("severity", SEVERITIES)):
-            if t.get(k) not in choices:
-                raise LadderError(f"{w}.{k} must be one of {', '.join(choices)}, "
-                                  f"got {t.get(k)!r}")
-        out["turbulence"] = {"model": t["model"], "severity": t["severity"],
-                             "height": _number(f"{w}.height", t.get("height", TURBULENCE_HEIGHT),
-                                               lambda x: x > 0, "a height > 0 m")}
-    return out
+    """Check a wind SPEC by the environment's own rules (`jsbsim_mxs.wind`) and write it out in
+    full: every component, the gust's times, the turbulence model and height."""
+    from .wind import parse_wind as env_parse_wind
+
+    try:
+        return env_parse_wind(value, where).to_spec()
+    except ValueError as exc:
+        raise LadderError(str(exc)) from None
 
 
 def parse_levels(data: Any, source: str) -> tuple[Level, ...]:
@@ -166,12 +137,9 @@ def parse_levels(data: Any, source: str) -> tuple[Level, ...]:
             raise LadderError(f"{where}: the name is used twice")
         wind = parse_wind(f"{where}: wind", t.get("wind", {}))
         noise_in = _table(f"{where}: start_noise", t.get("start_noise", {}), NOISE_KEYS)
-        noise = {}
-        for k, v in noise_in.items():
-            limit = math.inf if k == "airspeed_noise" else MAX_ANGLE_NOISE
-            unit = "m/s" if k == "airspeed_noise" else f"rad, at most {MAX_ANGLE_NOISE:g}"
-            noise[k] = _number(f"{where}: start_noise.{k}", v, lambda x, m=limit: 0 <= x <= m,
-                               f"a half-range >= 0 ({unit})")
+        # Finite and >= 0 here; the env checks the upper limits against the run's airspeed.
+        noise = {k: _number(f"{where}: start_noise.{k}", v, lambda x: x >= 0,
+                            "a half-range >= 0") for k, v in noise_in.items()}
         levels.append(Level(name, wind, noise))
     return tuple(levels)
 
@@ -252,19 +220,6 @@ def _stats(episodes: list[Episode]) -> dict[str, Any]:
             "steps_median": float(np.median([e.steps for e in episodes]))}
 
 
-def _check_levels(levels: Sequence[Level], env_cls: Any, airspeed: float, source: str) -> None:
-    import inspect
-
-    for lv in levels:
-        noise = lv.start_noise.get("airspeed_noise", 0.0)
-        if noise >= airspeed:
-            raise LadderError(f"{source}: level {lv.name!r}: start_noise.airspeed_noise {noise:g} "
-                              f"must be below the run's start airspeed {airspeed:g} m/s")
-        if lv.wind and "wind" not in inspect.signature(env_cls.__init__).parameters:
-            raise LadderError(f"{source}: level {lv.name!r} has wind, which this version of "
-                              "the environment cannot fly")
-
-
 def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LADDER, *,
                episodes: int = 50, seed: int = 0, source: str = "default ladder",
                progress: bool = True) -> tuple[dict[str, Any], list[Episode]]:
@@ -288,7 +243,6 @@ def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LA
     except PolicyError as exc:
         raise RunError(f"{run / 'model.zip'}: {exc}") from None
     run_kwargs = cfg.env_kwargs()
-    _check_levels(levels, MXSEnv, float(run_kwargs.get("airspeed", 15.0)), source)
 
     pools: dict[str, list[Any]] = {}  # env kwargs -> envs: only the start noise differs
 
@@ -305,15 +259,17 @@ def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LA
                            "together")
         return envs
 
-    first = pool(levels[0], 1)[0]
-    manoeuvres, multi = first.manoeuvre_names, first.multi
-    # Every level's wind goes through the env's own checks before anything is flown.
+    # Every level goes through the env's own checks (start noise against the run's airspeed,
+    # the wind) before anything is flown.
     for lv in levels:
-        env = pool(lv, 1)[0]
         try:
-            env.reset(seed=seed, options=reset_options(lv, manoeuvres[0], multi))
+            env = pool(lv, 1)[0]
+            env.reset(seed=seed, options=reset_options(lv, env.manoeuvre_names[0], env.multi))
         except ValueError as exc:
+            if isinstance(exc, RunError):
+                raise
             raise LadderError(f"{source}: level {lv.name!r}: {exc}") from None
+    manoeuvres, multi = env.manoeuvre_names, env.multi
 
     from tqdm import tqdm
 

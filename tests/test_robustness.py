@@ -23,8 +23,8 @@ name = "start noise"
 start_noise = { airspeed_noise = 1.0, alpha_noise = 0.2 }
 
 [[level]]
-name = "gamma noise"
-start_noise = { gamma_noise = 0.15 }
+name = "turbulence and gust"
+wind = { turbulence = { severity = "moderate" }, gust = { down = -2.0, start = 0.5 } }
 """
 EPISODES, SEED = 3, 5
 
@@ -102,18 +102,6 @@ def test_outputs_exist_and_agree(run: Path, ladder: Path, flown: tuple[dict, str
     assert len(set(hover["calm"])) == 1 and len(set(hover["start noise"])) == EPISODES
 
 
-def test_same_seed_same_outputs(run: Path, ladder: Path, flown: tuple[dict, str],
-                                tmp_path: Path) -> None:
-    before = {p.name: p.read_bytes() for p in (run / "robustness").iterdir()}
-    again = tmp_path / "G"
-    shutil.copytree(run, again, ignore=shutil.ignore_patterns("robustness", "tb"))
-    assert main(["robustness", str(again), "--levels", str(ladder), "--episodes",
-                 str(EPISODES), "--seed", str(SEED), "--no-progress"]) == 0
-    after = {p.name: p.read_bytes() for p in (again / "robustness").iterdir()}
-    assert after == before
-    assert sorted(after) == ["robustness.csv", "robustness.json", "robustness.png"]
-
-
 def test_lockstep_equals_episodes_flown_one_at_a_time(run: Path, ladder: Path,
                                                        flown: tuple[dict, str]) -> None:
     from jsbsim_mxs.env import MXSEnv
@@ -170,6 +158,8 @@ BAD_LADDERS = {
                       'severity = "light" } }\n', "wind.turbulence.model"),
     "unknown severity": ('[[level]]\nname = "a"\nwind = { turbulence = { model = "dryden", '
                          'severity = "extreme" } }\n', "wind.turbulence.severity"),
+    "noise beyond the env's range": ('[[level]]\nname = "a"\nstart_noise = { airspeed_noise = 12.0 '
+                                     '}\n', "airspeed_noise 12"),
     "duplicate name": ('[[level]]\nname = "a"\n[[level]]\nname = "a"\n', "twice"),
     "no levels": ("title = 'x'\n", "'title'"),
     "not toml": ("[[level]\nname = \n", "not valid TOML"),
@@ -219,16 +209,16 @@ def test_bad_request_is_a_one_line_error(case: str, run: Path, tmp_path: Path,
     assert not (copy / "robustness").exists() and not (tmp_path / "nothing").exists()
 
 
-def test_comparison_table_reuses_or_flies_the_ladder(run: Path, ladder: Path,
-                                                     flown: tuple[dict, str], tmp_path: Path,
-                                                     capsys: pytest.CaptureFixture) -> None:
+def test_same_seed_same_outputs_and_the_comparison_table(
+        run: Path, ladder: Path, flown: tuple[dict, str], tmp_path: Path,
+        capsys: pytest.CaptureFixture) -> None:
     import importlib.util
 
     path = Path(__file__).resolve().parent.parent / "tools" / "robustness_table.py"
     spec = importlib.util.spec_from_file_location("robustness_table", path)
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
-    other = tmp_path / "G-copy"
+    other = tmp_path / "copy" / "G"  # the same folder name: the name is in the outputs
     shutil.copytree(run, other, ignore=shutil.ignore_patterns("robustness", "tb"))
     kept = (run / "robustness" / "robustness.json").stat().st_mtime_ns
     results = tmp_path / "RESULTS.md"
@@ -240,10 +230,13 @@ def test_comparison_table_reuses_or_flies_the_ladder(run: Path, ladder: Path,
                       str(ladder), "--figures", str(tmp_path / "fig"),
                       "--results", str(results)]) == 0
     md = capsys.readouterr().out
-    # The first run's ladder is reused as it is; the copy's is flown, and matches it.
+    # The first run's ladder is reused as it is; the copy's is flown (through the CLI), and
+    # with the same model and seeds every output is byte for byte the same.
     assert (run / "robustness" / "robustness.json").stat().st_mtime_ns == kept
-    assert json.loads((other / "robustness" / "robustness.json").read_text())["levels"] == \
-        flown[0]["levels"]
+    before = {p.name: p.read_bytes() for p in (run / "robustness").iterdir()}
+    after = {p.name: p.read_bytes() for p in (other / "robustness").iterdir()}
+    assert sorted(after) == ["robustness.csv", "robustness.json", "robustness.png"]
+    assert after == before
     assert "| level | nominal: success | nominal: median reward | other: success |" in md
     calm = flown[0]["levels"][0]["manoeuvres"]["hover"]
     line = next(s for s in md.splitlines() if s.startswith("| calm |"))
