@@ -20,8 +20,11 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from jsbsim_mxs.rewards import MANOEUVRE_PARAMS, MANOEUVRES
+from jsbsim_mxs.wind import WindRanges, parse_wind
 
-PRESETS = ("A", "B", "C", "D", "E", "F", "G")
+PUBLISHED_PRESETS = ("A", "B", "C", "D", "E", "F", "G")
+# Every TOML file in presets/ is a preset: the published runs and our own (e.g. A-wind).
+PRESETS = tuple(sorted(p.stem for p in (Path(__file__).parent / "presets").glob("*.toml")))
 PUBLISHED_AIRSPEEDS = (15.0, 17.5, 20.0, 22.5, 25.0)  # m/s, the paper's trim points
 AIRSPEED_RANGE = (10.0, 25.0)  # m/s, where the trim solver works
 # Manoeuvre parameters a config may set; v0 stays fixed at the published 15 m/s.
@@ -73,6 +76,15 @@ _MANOEUVRES = _Rule(
     lambda v: _seq(v) and all(m in MANOEUVRES for m in v) and len(set(v)) == len(v),
     tuple,
 )
+_BOOL = _Rule("true or false", lambda v: isinstance(v, bool))
+# Wind specs are checked by jsbsim_mxs.wind itself, whose ValueError names the key at fault.
+_WIND = _Rule("a wind spec table (see jsbsim_mxs.wind)", lambda v: isinstance(v, dict),
+              lambda v: parse_wind(v, "env.wind").to_spec())
+_WIND_RANGES = _Rule("a wind randomisation table (see jsbsim_mxs.wind)",
+                     lambda v: isinstance(v, dict),
+                     lambda v: (WindRanges(v, "env.wind_randomisation"), v)[1])
+# Keys written out (and passed to the env) only when set: published configs stay as they were.
+_OPTIONAL_ENV = {"air_data": False, "actuator": False, "wind": {}, "wind_randomisation": {}}
 _POSITIVE = _num("a number > 0", lambda v: v > 0)
 _NON_NEGATIVE = _num("a number >= 0", lambda v: v >= 0)
 
@@ -95,6 +107,10 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         "alpha_noise": (0.0, _NON_NEGATIVE),
         "gamma_noise": (0.0, _NON_NEGATIVE),
         "max_steps": (1000, _int(1)),
+        "air_data": (False, _BOOL),
+        "actuator": (False, _BOOL),
+        "wind": ({}, _WIND),
+        "wind_randomisation": ({}, _WIND_RANGES),
     },
     "policy": {
         "depth": (2, _int(1)),
@@ -147,6 +163,7 @@ def _env_items(env: Mapping[str, Any]) -> Iterator[tuple[str, Any]]:
             (key == "manoeuvre" and env["manoeuvre"] is None)
             or (key == "manoeuvres" and not env["manoeuvres"])
             or (key in MANOEUVRE_KEYS and key not in used)
+            or (key in _OPTIONAL_ENV and env[key] == _OPTIONAL_ENV[key])
         )
         if not skip:
             yield key, env[key]
@@ -223,6 +240,8 @@ def _toml(v: Any) -> str:
         return '"' + "".join(chars) + '"'
     if _seq(v):
         return "[" + ", ".join(_toml(x) for x in v) + "]"
+    if isinstance(v, Mapping):  # inline table
+        return "{" + ", ".join(f"{k} = {_toml(x)}" for k, x in v.items()) + "}"
     raise TypeError(f"cannot write {v!r} as TOML")
 
 
@@ -235,7 +254,10 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     def check(key: str, rule: _Rule, value: Any) -> Any:
         if not rule.test(value):
             fail(f"{key} must be {rule.what}, got {value!r}")
-        return rule.convert(value)
+        try:
+            return rule.convert(value)
+        except ValueError as exc:  # a wind spec's own, precise message
+            fail(str(exc))
 
     for key, value in raw.items():
         if key != "description" and key not in _SCHEMA:
@@ -305,8 +327,9 @@ def load_config(path: str | os.PathLike[str], *, where: str | None = None) -> Ru
 
 
 def _preset_name(name: str) -> str:
-    key = str(name).upper()
-    if key not in PRESETS:
+    by_key = {p.upper(): p for p in PRESETS}
+    key = by_key.get(str(name).upper())
+    if key is None:
         raise ConfigError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}")
     return key
 
@@ -317,7 +340,7 @@ def preset_path(name: str) -> Path:
 
 
 def load_preset(name: str) -> RunConfig:
-    """One of the published runs A-G (case-insensitive)."""
+    """A shipped preset: the published runs A-G and our own (case-insensitive)."""
     return load_config(preset_path(name), where=f"preset {_preset_name(name)}")
 
 

@@ -114,9 +114,13 @@ def add_training_commands(sub: Any) -> None:
                                    "and get a run folder with model, config, metadata, "
                                    "checkpoints, TensorBoard logs and an evaluation.")
     src = t.add_mutually_exclusive_group()
-    src.add_argument("--preset", choices=list("ABCDEFG"),
+    from .config import PRESETS
+
+    src.add_argument("--preset", choices=PRESETS, metavar="PRESET",
                      help="A descent, B descent+waypoints, C hover, D turnaround, E climb "
-                          "(default), F/G hover+descent one network")
+                          "(default), F/G hover+descent one network (the paper's runs); "
+                          "A-wind, C-wind, E-wind trained in random wind; all: "
+                          + ", ".join(PRESETS))
     src.add_argument("--config", help="a run config TOML (copy a preset from jsbsim_mxs/presets)")
     src.add_argument("--resume", metavar="RUN", help="continue RUN from its last checkpoint")
     t.add_argument("--out", help="run folder (default runs/<preset>-<timestamp>)")

@@ -12,6 +12,7 @@ import pytest
 from jsbsim_mxs import config
 from jsbsim_mxs.config import (
     PRESETS,
+    PUBLISHED_PRESETS,
     ConfigError,
     RunConfig,
     load_config,
@@ -101,7 +102,7 @@ def raises(match_file: str, *keys: str):
 # ---------------------------------------------------------------- presets
 
 
-@pytest.mark.parametrize("name", PRESETS)
+@pytest.mark.parametrize("name", PUBLISHED_PRESETS)
 def test_preset_gives_the_published_run(name):
     env, depth, timesteps = EXPECTED[name]
     cfg = load_preset(name)
@@ -126,7 +127,7 @@ def test_preset_spot_values():
 @pytest.mark.parametrize("name", PRESETS)
 def test_preset_file_writes_out_every_ppo_key_under_a_comment_header(name):
     text = preset_path(name).read_text(encoding="utf-8")
-    assert text.startswith(f"# Run {name} ")
+    assert text.startswith(f"# Run {name.split('-')[0]} ")
     keys = re.findall(r"^(\w+) =", text.split("[ppo]")[1].split("[")[0], flags=re.M)
     assert keys == list(SB3_PPO_DEFAULTS)
 
@@ -134,7 +135,7 @@ def test_preset_file_writes_out_every_ppo_key_under_a_comment_header(name):
 def test_preset_names_are_case_insensitive_and_checked():
     assert load_preset("e") == load_preset("E")
     assert preset_path("g").name == "G.toml"
-    with pytest.raises(ConfigError, match="A, B, C, D, E, F, G"):
+    with pytest.raises(ConfigError, match="A, A-wind, B, C, C-wind, D, E, E-wind, F, G"):
         load_preset("Z")
 
 
@@ -414,3 +415,23 @@ def test_load_waypoints_missing_file(tmp_path):
 def test_presets_directory_holds_exactly_the_presets():
     folder = Path(config.__file__).parent / "presets"
     assert sorted(p.stem for p in folder.glob("*.toml")) == list(PRESETS)
+
+
+@pytest.mark.parametrize("name", ["A", "C", "E"])
+def test_wind_presets_are_their_published_run_plus_randomisation(name):
+    base, windy = load_preset(name), load_preset(f"{name}-wind")
+    kwargs = windy.env_kwargs()
+    ranges = kwargs.pop("wind_randomisation")
+    assert set(ranges) == {"steady", "gust", "turbulence"}
+    assert kwargs == {**base.env_kwargs(), "airspeed_noise": 1.0, "alpha_noise": 0.2}
+    assert (windy.policy, windy.ppo, windy.train) == (base.policy, base.ppo, base.train)
+
+
+def test_bad_wind_in_a_config_names_the_key(tmp_path):
+    path = write(tmp_path, '[env]\nmanoeuvre = "climb"\n[env.wind.steady]\nnorth = 40\n')
+    with raises("env.wind.steady.north: must be a finite number within -10..10"):
+        load_config(path)
+    path = write(tmp_path, '[env]\nmanoeuvre = "climb"\n[env.wind_randomisation.turbulence]\n'
+                           'severity = ["gale"]\n')
+    with raises("env.wind_randomisation.turbulence.severity"):
+        load_config(path)
