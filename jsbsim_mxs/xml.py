@@ -391,7 +391,8 @@ def _serialise(root: etree._Element) -> bytes:
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def init_xml(fits: Fits, name: str, airspeed: float = 15.0) -> bytes:
+def init_xml(fits: Fits, name: str, airspeed: float = 15.0,
+             altitude_m: float = physics.START_ALTITUDE_M) -> bytes:
     """An initialisation file at the published trim point (level flight at the origin)."""
     trim = fits.published_trim(airspeed)
     a = math.radians(trim.alpha_deg)
@@ -402,7 +403,7 @@ def init_xml(fits: Fits, name: str, airspeed: float = 15.0) -> bytes:
                          ("wbody", airspeed * math.sin(a), "M/SEC"), ("latitude", 0.0, "DEG"),
                          ("longitude", 0.0, "DEG"), ("phi", 0.0, "DEG"),
                          ("theta", trim.alpha_deg, "DEG"), ("psi", 0.0, "DEG"),
-                         ("altitude", physics.START_ALTITUDE_M, "M")):
+                         ("altitude", altitude_m, "M")):
         _el(root, tag, _num(v), unit=unit)
     return _serialise(root)
 
@@ -449,15 +450,66 @@ def script_xml(fits: Fits, name: str) -> bytes:
     return _serialise(root)
 
 
+#: The gust-and-turbulence scenario: light Dryden turbulence at 30 m and a 2 m/s 1-cosine
+#: updraft gust from 2 s (0.5 s rise, 0.5 s hold, 0.5 s fall), trim controls held.
+WIND_SCENARIO = "mxs2_gust_turbulence"
+WIND_HEIGHT_M = 30.0
+
+
+def wind_script_xml(fits: Fits) -> bytes:
+    """A runscript in moving air, flown by the stock `jsbsim` command from the repository root."""
+    from .wind import FT as WFT
+    from .wind import SEVERITIES
+
+    name = WIND_SCENARIO
+    desc = (f"Level flight from the published 15 m/s start at {WIND_HEIGHT_M:g} m, trim controls "
+            "held, in light MIL-spec (Dryden) turbulence, with a 2 m/s updraft 1-cosine gust "
+            "from 2 s (0.5 s rise, hold and fall)")
+    trim = fits.published_trim(15.0)
+    root = etree.Element("runscript", name=name)
+    root.append(etree.Comment(_header(fits, desc)))
+    rate = 1 / physics.JSBSIM_DT
+    _el(root, "description", f"{desc}. Run from the repository root with: jsbsim --root=. "
+        f"--script=scripts/{name}.xml --simulation-rate={rate:g} (writes {name}.csv).")
+    _el(root, "use", aircraft=fits.name, initialize="published_15ms_30m")
+    run = _el(root, "run", start="0", end="8", dt=_num(physics.JSBSIM_DT))
+    for prop, v in physics.INTEGRATORS.items():
+        _el(run, "property", prop, value=str(v))
+    _el(run, "property", ELEVATOR_CMD, value=_num(math.radians(trim.elevator_deg)))
+    _el(run, "property", THROTTLE_CMD, value=_num(trim.throttle))
+    w20, index = SEVERITIES["light"]
+    for prop, v in (("atmosphere/randomseed", "1"), ("atmosphere/turb-type", "3"),
+                    ("atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps", _num(w20 / WFT)),
+                    ("atmosphere/turbulence/milspec/severity", str(index))):
+        _el(run, "property", prop, value=v)
+    ev = _el(run, "event", name="updraft gust")
+    _el(ev, "condition", "simulation/sim-time-sec ge 2")
+    for prop, v in (("startup-duration-sec", "0.5"), ("steady-duration-sec", "0.5"),
+                    ("end-duration-sec", "0.5"), ("frame", "3"),
+                    ("magnitude-ft_sec", _num(2.0 / WFT)), ("X-velocity-ft_sec", "0"),
+                    ("Y-velocity-ft_sec", "0"), ("Z-velocity-ft_sec", "-1"), ("start", "1")):
+        _el(ev, "set", name=f"atmosphere/cosine-gust/{prop}", value=v)
+    out = _el(root, "output", name=f"{name}.csv", type="CSV", rate="100")
+    for prop in ("position/from-start-neu-n-ft", "position/h-sl-ft", "velocities/u-fps",
+                 "velocities/w-fps", "velocities/q-rad_sec", "attitude/theta-rad",
+                 "aero/alpha-rad", "velocities/vt-fps", "atmosphere/total-wind-north-fps",
+                 "atmosphere/total-wind-down-fps"):
+        _el(out, "property", prop)
+    return _serialise(root)
+
+
 def generated_files(fits: Fits, root: Path) -> dict[Path, bytes]:
     """Every file the generator owns, path -> content."""
     craft = root / "aircraft" / fits.name
     files = {
         craft / f"{fits.name}.xml": aircraft_xml(fits),
         craft / "published_15ms.xml": init_xml(fits, "published_15ms"),
+        craft / "published_15ms_30m.xml": init_xml(fits, "published_15ms_30m",
+                                                   altitude_m=WIND_HEIGHT_M),
     }
     for name in SCENARIOS:
         files[root / "scripts" / f"{name}.xml"] = script_xml(fits, name)
+    files[root / "scripts" / f"{WIND_SCENARIO}.xml"] = wind_script_xml(fits)
     return files
 
 

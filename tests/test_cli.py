@@ -151,3 +151,21 @@ def test_stock_jsbsim_runs_the_scenarios(tmp_path: Path, name: str) -> None:
         assert abs(x - ours[0]) < 1e-3 and abs(z - ours[1]) < 1e-3
     if name == "mxs2_pullup":  # full up elevator and throttle reach the vertical
         assert np.abs(data[:, 6]).max() > math.radians(60.0)
+
+
+def test_stock_jsbsim_runs_the_gust_and_turbulence_scenario(tmp_path: Path) -> None:
+    exe = shutil.which("jsbsim") or str(Path(sys.executable).parent / "jsbsim")
+    name = "mxs2_gust_turbulence"
+    proc = subprocess.run([exe, f"--root={REPO}", f"--script={REPO / 'scripts' / f'{name}.xml'}",
+                           "--simulation-rate=400", f"--outputpath={tmp_path}"],
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rows = list(csv.reader((tmp_path / f"{name}.csv").open()))
+    data = np.array(rows[1:], dtype=float)
+    assert rows[0][-1].endswith("atmosphere/total-wind-down-fps") and np.isfinite(data).all()
+    t, north, down = data[:, 0], data[:, -2] * 0.3048, data[:, -1] * 0.3048
+    assert data[0, 2] * 0.3048 == pytest.approx(30.0, abs=1e-6)  # flown at the turbulence height
+    assert np.std(north[t < 2.0]) > 0.05  # turbulence from the start
+    # the 2 m/s updraft (negative down): at full strength over 2.5..3.0 s, over the turbulence
+    gust = down[(t >= 2.5) & (t <= 3.0)].mean() - down[t < 2.0].mean()
+    assert -3.0 < gust < -1.0
