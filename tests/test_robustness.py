@@ -13,6 +13,7 @@ import pytest
 
 from jsbsim_mxs import robustness
 from jsbsim_mxs.cli import main
+from jsbsim_mxs.train import load_run_config
 
 LADDER = """
 [[level]]
@@ -32,9 +33,12 @@ EPISODES, SEED = 3, 5
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("runs") / "G"
-    # G trains with start noise of its own, which every level must replace.
-    assert main(["train", "--preset", "G", "--steps", "1024", "--seed", "2", "--set",
-                 "ppo.n_steps=512", "--out", str(out), "--no-progress", "--no-eval"]) == 0
+    # G trains with start noise of its own and here with random wind too: every level must
+    # replace both.
+    assert main(["train", "--preset", "G", "--steps", "512", "--seed", "2", "--set",
+                 "ppo.n_steps=512", "--set", "env.wind_randomisation={steady={north=[-3, 3]}}",
+                 "--out", str(out), "--no-progress", "--no-eval"]) == 0
+    assert "wind_randomisation" in load_run_config(out).env_kwargs()
     return out
 
 
@@ -95,7 +99,8 @@ def test_outputs_exist_and_agree(run: Path, ladder: Path, flown: tuple[dict, str
             for r in mine:  # a success is the manoeuvre's own end, never a cut
                 if r["success"] == "1":
                     assert r["end_reason"] not in ("max_steps", "diverged")
-    # The noise levels really change the starts (G's hover runs its full 250 steps).
+    # Calm is calm whatever the run trained with, and the noise level really changes the starts
+    # (G's hover runs its full 250 steps).
     hover = {lv: [float(r["terminal_reward"]) for r in rows
                   if r["level"] == lv and r["manoeuvre"] == "hover"] for lv in
              ("calm", "start noise")}
@@ -107,7 +112,6 @@ def test_lockstep_equals_episodes_flown_one_at_a_time(run: Path, ladder: Path,
     from jsbsim_mxs.env import MXSEnv
     from jsbsim_mxs.evaluate import fly_episode, load_model
     from jsbsim_mxs.policy import DeterministicPolicy
-    from jsbsim_mxs.train import load_run_config
 
     model = load_model(run)
     policy = DeterministicPolicy(model)
