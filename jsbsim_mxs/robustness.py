@@ -226,7 +226,7 @@ def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LA
     """Fly the ladder; returns the robustness.json content and the episodes (nothing written)."""
     from .env import MXSEnv
     from .evaluate import load_model
-    from .policy import DeterministicPolicy, PolicyError
+    from .lockstep import DeterministicPolicy, PolicyError
     from .train import RunError, load_run_config
 
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:

@@ -111,7 +111,7 @@ def test_lockstep_equals_episodes_flown_one_at_a_time(run: Path, ladder: Path,
                                                        flown: tuple[dict, str]) -> None:
     from jsbsim_mxs.env import MXSEnv
     from jsbsim_mxs.evaluate import fly_episode, load_model
-    from jsbsim_mxs.policy import DeterministicPolicy
+    from jsbsim_mxs.lockstep import DeterministicPolicy
 
     model = load_model(run)
     policy = DeterministicPolicy(model)

@@ -16,7 +16,7 @@ from pathlib import Path
 from jsbsim_mxs import robustness
 from jsbsim_mxs.env import MXSEnv
 from jsbsim_mxs.evaluate import fly_episode, load_model
-from jsbsim_mxs.policy import DeterministicPolicy
+from jsbsim_mxs.lockstep import DeterministicPolicy
 from jsbsim_mxs.train import load_run_config
 
 

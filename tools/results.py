@@ -6,7 +6,7 @@ tables: per run and seed the wall time, steps/s, terminal reward, end reason and
 the median over seeds. The comparison with the paper is in docs/RESULTS.md's hand-written part,
 kept between the markers below. Usage:
 
-    python tools/results.py [--runs runs/paper] [--out docs]
+    python tools/results.py [--runs runs/paper] [--out docs] [--only G]
 """
 
 from __future__ import annotations
@@ -65,9 +65,9 @@ def score(entry: dict) -> float:
     return sum(m["terminal_reward_mean"] for m in entry["summary"]["manoeuvres"].values())
 
 
-def render(table: dict[str, list[dict]], figures: Path) -> str:
+def render(table: dict[str, list[dict]], figures: Path, runs: str = "ABCDEFG") -> str:
     lines = []
-    for run in "ABCDEFG":
+    for run in runs:
         entries = table.get(run, [])
         lines += [f"### Run {run}", "", f"Paper: {PAPER[run]}.", ""]
         if not entries:
@@ -102,7 +102,7 @@ def render(table: dict[str, list[dict]], figures: Path) -> str:
             shutil.copyfile(png, target)
             lines.append(f"![Run {run} {png.stem}](figures/{target.name})")
         lines.append("")
-    if table.get("G"):
+    if "G" in runs and table.get("G"):
         best = max(table["G"], key=score)
         cli(["link", str(best["folder"]), "--sequence", "descent,hover"])
         link = json.loads((best["folder"] / "eval" / "link_descent_hover.json").read_text())
@@ -118,19 +118,35 @@ def render(table: dict[str, list[dict]], figures: Path) -> str:
     return "\n".join(lines)
 
 
+def _sections(body: str) -> dict[str, str]:
+    """The tables block cut at its '### Run X' headings, heading -> text."""
+    parts: dict[str, str] = {}
+    for chunk in body.split("\n### ")[1:] if body.startswith("\n") else body.split("### ")[1:]:
+        heading = chunk.split("\n", 1)[0]
+        parts[heading.split(":")[0]] = "### " + chunk.rstrip("\n") + "\n"
+    return parts
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", default="runs/paper")
     ap.add_argument("--out", default="docs")
+    ap.add_argument("--only", default="ABCDEFG",
+                    help="rewrite only these runs' sections (e.g. G), keeping the others")
     args = ap.parse_args()
     out = Path(args.out)
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
-    body = render(collect(Path(args.runs)), figures)
+    only = args.only.upper()
+    body = render(collect(Path(args.runs)), figures, only)
     doc = out / "RESULTS.md"
     text = doc.read_text() if doc.is_file() else f"# Results\n\n{BEGIN}\n{END}\n"
     head, _, rest = text.partition(BEGIN)
-    _, _, tail = rest.partition(END)
+    old, _, tail = rest.partition(END)
+    if only != "ABCDEFG":
+        merged = {**_sections(old), **_sections("\n" + body)}
+        order = [f"Run {r}" for r in "ABCDEFG"] + ["Run G linked"]
+        body = "\n".join(merged[k] for k in order if k in merged)
     doc.write_text(f"{head}{BEGIN}\n\n{body}\n{END}{tail}")
     print(f"wrote {doc}")
 
