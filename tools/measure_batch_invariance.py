@@ -2,7 +2,7 @@
 
 Flies N seeded episodes of each of RUN's manoeuvres, with the run's own start noise, twice: in
 lockstep (one policy call per step on the batch) and one at a time (`evaluate.fly_episode`), once
-with SB3's `model.predict` and once with `policy.DeterministicPolicy`, and prints per manoeuvre
+with SB3's `model.predict` and once with `lockstep.DeterministicPolicy`, and prints per manoeuvre
 how many episodes came out identical and the largest terminal-reward difference. Usage:
 
     python tools/measure_batch_invariance.py RUN [--episodes 20]
