@@ -1,9 +1,21 @@
 """jsbsim-mxs: the FMS MXS2 wind-tunnel model as a JSBSim aircraft, with Gymnasium manoeuvres.
 
-Importing the package registers the environment `jsbsim_mxs/MXS-v0` with Gymnasium.
+Importing the package registers with Gymnasium:
+
+- `jsbsim_mxs/MXS-v0`: the environment; every setting a keyword argument.
+- `jsbsim_mxs/Descent-v0`, `Hover-v0`, `Turnaround-v0`, `Climb-v0`: one manoeuvre each, with the
+  defaults (full observation, published start).
+- `jsbsim_mxs/RunA-v0` ... `RunG-v0`: the paper's runs, the preset's env settings as the id's
+  kwargs, so tools that make envs from an id alone (rl-zoo3's evaluation env) get the right
+  spaces.
+
+All have `max_episode_steps` = the env's own step limit (1000 = 10 s).
 """
 
 __version__ = "0.1.0"
+
+MANOEUVRE_IDS = {"descent": "Descent", "hover": "Hover", "turnaround": "Turnaround",
+                 "climb": "Climb"}
 
 
 def _register() -> None:
@@ -11,8 +23,22 @@ def _register() -> None:
         from gymnasium.envs.registration import register, registry
     except ImportError:  # the generator and reference model work without Gymnasium
         return
+    entry = "jsbsim_mxs.env:MXSEnv"
     if "jsbsim_mxs/MXS-v0" not in registry:
-        register(id="jsbsim_mxs/MXS-v0", entry_point="jsbsim_mxs.env:MXSEnv")
+        register(id="jsbsim_mxs/MXS-v0", entry_point=entry)
+    for manoeuvre, label in MANOEUVRE_IDS.items():
+        env_id = f"jsbsim_mxs/{label}-v0"
+        if env_id not in registry:
+            register(id=env_id, entry_point=entry, kwargs={"manoeuvre": manoeuvre},
+                     max_episode_steps=1000)
+    from .config import PRESETS, load_preset, preset_env_id
+
+    for name in PRESETS:
+        env_id = preset_env_id(name)
+        if env_id not in registry:
+            kwargs = load_preset(name).env_kwargs()
+            register(id=env_id, entry_point=entry, kwargs=kwargs,
+                     max_episode_steps=int(kwargs.get("max_steps", 1000)))
 
 
 _register()

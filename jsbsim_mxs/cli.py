@@ -5,9 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 from .fits import FitsError, load_fits
@@ -28,24 +26,22 @@ class UsageError(Exception):
     """A bad option value: reported in one line with exit code 2."""
 
 
-def _write_atomic(path: Path, content: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(content)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def _number(option: str, value: float, lo: float, hi: float, unit: str = "") -> float:
+    """`value` if finite and within lo..hi, else a UsageError naming the option."""
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise UsageError(f"{option} must be a number in {lo:g}..{hi:g}{unit}, got {value!r}")
+    return value
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
     from . import xml
+    from .files import write_all
     from .paths import jsbsim_root
 
     fits = load_fits(args.fits)
     root = Path(args.root) if args.root else jsbsim_root()
+    if root.exists() and not root.is_dir():
+        raise UsageError(f"--root {root}: is not a folder")
     files = xml.generated_files(fits, root)  # everything is built before anything is written
     if args.check:
         stale = [p for p, c in files.items() if not p.is_file() or p.read_bytes() != c]
@@ -55,12 +51,13 @@ def cmd_generate(args: argparse.Namespace) -> int:
             return 1
         print(f"up to date: {len(files)} files match {fits.path.name} ({fits.sha256[:12]})")
         return 0
+    changed = {p: c for p, c in files.items() if not (p.is_file() and p.read_bytes() == c)}
+    write_all(changed)  # every destination checked and staged first: all files or none
     for path, content in files.items():
-        if path.is_file() and path.read_bytes() == content:
+        if path in changed:
+            print(f"wrote     {path} ({len(content):,} bytes)")
+        else:
             print(f"unchanged {path}")
-            continue
-        _write_atomic(path, content)
-        print(f"wrote     {path} ({len(content):,} bytes)")
     return 0
 
 
@@ -99,6 +96,10 @@ def _start_from(args: argparse.Namespace, fits):
     from .sim import Simulator, Start
     from .trim import find_trim
 
+    _number("--airspeed", args.airspeed, 10.0, 25.0, " m/s")
+    for option in ("alpha", "pitch"):
+        if getattr(args, option) is not None:
+            _number(f"--{option}", getattr(args, option), -180.0, 180.0, " deg")
     sim = Simulator()
     if args.trim:
         t = find_trim(sim, args.airspeed)
@@ -119,20 +120,38 @@ def _start_from(args: argparse.Namespace, fits):
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from . import replay, trajectory
+    from .files import check_output
 
-    controls = replay.read_controls(args.controls)  # validated before anything is flown
+    out = check_output(args.out)
+    if Path(args.controls).resolve() == out.resolve():
+        raise UsageError(f"--out {out} is the controls file itself; choose another output")
     fits = load_fits()
     sim, start = _start_from(args, fits)
-    cols = replay.fly(sim, start, controls)
-    del cols["pitch"]
-    trajectory.write_csv(args.out, cols)
-    print(f"wrote {args.out}: {len(controls)} steps, {len(controls) * 0.01:.2f} s")
+    limit = math.radians(fits.elevator.limit_deg)
+    stopped: list[replay.Divergence] = []
+    # Read, checked, flown and written one row at a time; the output appears only if all of
+    # it could be (an error in row 900,000 leaves no file).
+    with trajectory.open_writer(out) as writer:
+        for row in replay.fly(sim, start, replay.iter_controls(args.controls, limit), stopped):
+            writer.write(row)
+    n = writer.rows
+    if stopped:
+        d = stopped[0]
+        print(f"jsbsim-mxs replay: diverged at row {d.row} (t = {d.time:g} s): {d.reason}; "
+              f"wrote the {n:,} rows before it to {out}", file=sys.stderr)
+        return 1
+    print(f"wrote {out}: {n:,} steps, {n * 0.01:.2f} s")
     return 0
+
+
+MAX_STATES = 100_000
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
     from . import fidelity
 
+    if not 1 <= args.states <= MAX_STATES:
+        raise UsageError(f"--states must be in 1..{MAX_STATES:,}, got {args.states}")
     report = fidelity.report(load_fits(), n_states=args.states)
     print(json.dumps(report, indent=2) if args.json else fidelity.format_report(report))
     return 0
@@ -141,7 +160,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from . import bench
 
-    result = bench.run(seconds=args.seconds)
+    result = bench.run(seconds=_number("--seconds", args.seconds, 0.1, 600.0, " s"))
     print(json.dumps(result, indent=None if args.json else 2))
     return 0
 
@@ -177,8 +196,12 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Fly CONTROLS (columns elevator [rad, positive trailing edge "
                                    "up] and throttle [0..1], one row per 0.01 s step) from a "
                                    "start and write the state at the end of each step.")
-    r.add_argument("controls", help="CSV with columns elevator, throttle (others ignored)")
-    r.add_argument("--out", required=True, help="output CSV (the trajectory columns)")
+    r.add_argument("controls", help="CSV with columns elevator (rad, within +-30 deg) and "
+                                    "throttle (0..1); others ignored")
+    r.add_argument("--out", required=True,
+                   help="output CSV (the trajectory columns); a flight that diverges (airspeed "
+                        "above 60 m/s, non-finite state) stops there, keeps the rows before it "
+                        "and exits with 1")
     r.add_argument("--airspeed", type=float, default=15.0, help="start airspeed, m/s (15)")
     r.add_argument("--trim", action="store_true",
                    help="start from the JSBSim model's true trim instead of the published one")
@@ -189,7 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser("validate", help="compare JSBSim with the reference equations",
                        description="Forces and moment at random states over the whole alpha "
                                    "range, and three 2 s manoeuvres flown by both.")
-    v.add_argument("--states", type=int, default=300, help="random states (300)")
+    v.add_argument("--states", type=int, default=300,
+                   help=f"random states, 1..{MAX_STATES:,} (300)")
     v.add_argument("--json", action="store_true", help="print JSON")
     v.set_defaults(func=cmd_validate)
 
@@ -197,7 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Measure JSBSim frames/s, environment steps/s, the Python "
                                    "overhead and reset time, in one process and 2 async.")
     b.add_argument("--json", action="store_true", help="one-line JSON")
-    b.add_argument("--seconds", type=float, default=3.0, help="time per measurement (3)")
+    b.add_argument("--seconds", type=float, default=3.0,
+                   help="time per measurement, 0.1..600 (3)")
     b.set_defaults(func=cmd_bench)
 
     from .train_cli import add_training_commands
@@ -208,20 +233,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    # The command line as typed, for the run folder's record.
+    args.argv = ["jsbsim-mxs", *argv] if argv is not None else list(sys.argv)
     from .config import ConfigError
+    from .files import OutputError
     from .replay import ReplayError
+    from .runs import RunError
     from .sim import SimulationError
-    from .train import RunError
     from .trajectory import TrajectoryError
     from .trim import TrimError
 
     expected: tuple[type[BaseException], ...] = (
         FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError,
-        ConfigError, RunError)
+        ConfigError, RunError, OutputError)
     try:
         return int(args.func(args) or 0)
     except expected as exc:
-        print(f"jsbsim-mxs {args.command}: error: {exc}", file=sys.stderr)
+        message = " ".join(str(exc).splitlines())  # one line, whatever the exception held
+        print(f"jsbsim-mxs {args.command}: error: {message}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

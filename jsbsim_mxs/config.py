@@ -52,9 +52,12 @@ def _num(what: str = "a finite number", ok: Callable[[float], bool] = lambda v: 
     return _Rule(what, lambda v: _is_num(v) and ok(v), float)
 
 
-def _int(lo: int) -> _Rule:
+def _int(lo: int, hi: int | None = None) -> _Rule:
+    what = f"an integer >= {lo}" if hi is None else f"an integer in {lo}..{hi:_}"
     return _Rule(
-        f"an integer >= {lo}", lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= lo
+        what,
+        lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= lo
+        and (hi is None or v <= hi),
     )
 
 
@@ -115,11 +118,13 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
     },
     "train": {
         "timesteps": (500_000, _int(1)),
-        "seed": (0, _int(0)),  # numpy seeds must be non-negative
+        "seed": (0, _int(0, 2**32 - 1)),  # numpy seeds are 0..2**32-1
         "n_envs": (1, _int(1)),
         "vec_env": ("dummy", _choice("dummy", "subproc")),
         "checkpoint_every": (50_000, _int(1)),
-        "eval_episodes": (1, _int(0)),  # 0 skips the evaluation
+        "eval_episodes": (1, _int(0)),  # episodes of the evaluation after training; 0 skips it
+        "eval_every": (20_000, _int(0)),  # steps between evaluations during training; 0: none
+        "eval_during_episodes": (3, _int(1)),  # episodes per manoeuvre of each of those
     },
 }
 _DESCRIPTION = _Rule("a string", lambda v: isinstance(v, str))
@@ -293,7 +298,8 @@ def _parse_toml(text: str, where: str) -> dict[str, Any]:
 
 def _read(path: str | os.PathLike[str], where: str) -> str:
     try:
-        return Path(path).read_text(encoding="utf-8")
+        # utf-8-sig: a byte-order mark (as some Windows editors write) is not part of the text
+        return Path(path).read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as e:
         raise ConfigError(f"{where}: cannot read file: {e}") from e
 
@@ -373,3 +379,59 @@ def load_waypoints(path: str | os.PathLike[str]) -> tuple[tuple[float, float], .
     if not data:
         raise ConfigError(f"{where}: no waypoints")
     return _WAYPOINTS.convert(data)
+
+
+def describe_changes(base: RunConfig, new: RunConfig) -> str:
+    """A truthful description of `new`, a modified `base`: the base's, with what differs named.
+
+    Only what defines the task and the learner counts ([env], [policy], [ppo]); seed, length and
+    the other [train] settings are recorded in the run folder anyway. An explicitly changed
+    description is kept as given.
+    """
+    if new.description != base.description:
+        return new.description
+    changes = []
+    old_env, new_env = dict(_env_items(base.env)), dict(_env_items(new.env))
+    for key, value in new_env.items():
+        if key not in old_env or old_env[key] != value:
+            changes.append(f"env.{key} = {_toml(value)}")
+    for table in ("policy", "ppo"):
+        old, now = getattr(base, table), getattr(new, table)
+        changes += [f"{table}.{k} = {_toml(v)}" for k, v in now.items() if old.get(k) != v]
+    if not changes:
+        return base.description
+    label, sep, rest = base.description.partition(": ")
+    if sep:
+        return f"{label} modified ({'; '.join(changes)}); the preset: {rest}"
+    return f"{base.description}, modified ({'; '.join(changes)})"
+
+
+def preset_env_id(name: str) -> str:
+    """The Gymnasium id registered for preset `name`: its env settings as the id's kwargs."""
+    return f"jsbsim_mxs/Run{_preset_name(name)}-v0"
+
+
+RL_ZOO3_FILE = Path(__file__).parent / "presets" / "rl_zoo3_ppo.yml"
+
+
+def rl_zoo3_yaml() -> str:
+    """rl-zoo3 hyperparameters for presets A-G (their PPO, network and budget), as YAML."""
+    lines = [
+        "# rl-zoo3 hyperparameters of the paper's runs A-G, one entry per registered env id.",
+        "# Generated from jsbsim_mxs/presets/*.toml by `python tools/rl_zoo3_yaml.py` (a test",
+        "# checks they agree); the env settings are the ids' own kwargs. Use with:",
+        "#   python -m rl_zoo3.train --algo ppo --env jsbsim_mxs/RunE-v0 \\",
+        "#       --gym-packages jsbsim_mxs -conf jsbsim_mxs/presets/rl_zoo3_ppo.yml",
+    ]
+    for name in PRESETS:
+        cfg = load_preset(name)
+        layers = [cfg.policy["width"]] * cfg.policy["depth"]
+        activation = {"tanh": "nn.Tanh", "relu": "nn.ReLU"}[cfg.policy["activation"]]
+        lines += ["", f"{preset_env_id(name)}:  # {cfg.description}",
+                  f"  n_envs: {cfg.train['n_envs']}",
+                  f"  n_timesteps: {cfg.train['timesteps']}",
+                  "  policy: 'MlpPolicy'"]
+        lines += [f"  {key}: {value!r}" for key, value in cfg.ppo.items()]
+        lines.append(f"  policy_kwargs: \"dict(net_arch=dict(pi={layers}, vf={layers}), "
+                     f"activation_fn={activation})\"")
+    return "\n".join(lines) + "\n"

@@ -1,134 +1,174 @@
-"""Evaluate a trained run: fly it, write the trajectory, a summary and figures; link manoeuvres."""
+"""Evaluate a trained run: fly it, write the trajectory, a summary and figures; link manoeuvres.
+
+Files in RUN/eval/: `output.csv`, `side.png`, `traces.png` for the first (or only) manoeuvre,
+`<manoeuvre>_output.csv`, `<manoeuvre>_side.png`, `<manoeuvre>_traces.png` for the others,
+`summary.json`; `link_<a>_<b>.csv`, `.json`, `_side.png`, `_traces.png` from `link_run`.
+`redraw` draws the same figures again from the CSVs (`jsbsim-mxs plot`). Every input is checked
+and every episode flown before the first file is written, and each file is written atomically.
+"""
 
 from __future__ import annotations
 
 import json
 import math
-import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .train import RunError, load_run_config
+from . import runs
+from .config import ConfigError, RunConfig
+from .episodes import STATE_COLS, aggregate, fly_episode
+from .files import check_output, write_atomic
+from .runs import RunError
 
-STATE_COLS = ("x", "y", "z", "u", "v", "w", "qx", "qy", "qz", "qw", "p", "q", "r")
+__all__ = ["STATE_COLS", "evaluate_run", "figure_plan", "fly_episode", "link_run", "load_model",
+           "redraw"]
 
-
-def load_model(run: Path):
-    from stable_baselines3 import PPO
-
-    path = run / "model.zip"
-    if not path.is_file():
-        raise RunError(f"{path}: no trained model (is the run finished? `jsbsim-mxs train "
-                       f"--resume {run}` continues it)")
-    try:
-        return PPO.load(path, device="cpu")
-    except (zipfile.BadZipFile, ValueError, KeyError, EOFError, RuntimeError, OSError) as exc:
-        raise RunError(f"{path}: not a readable PPO model ({type(exc).__name__})") from None
+MAX_EPISODES = 100_000
 
 
-def _make_env(run: Path, model: Any, **overrides: Any):
+def load_model(run: Path, name: str = runs.MODEL):
+    """A run's model (kept here for callers written before `jsbsim_mxs.runs`)."""
+    return runs.load_model(Path(run), name)
+
+
+def _config(run: Path, overrides: dict[str, Any] | None = None) -> RunConfig:
+    cfg = runs.load_config(run)
+    if overrides:
+        try:
+            cfg = cfg.with_overrides(overrides, source="the evaluation options")
+        except ConfigError as exc:
+            raise RunError(str(exc)) from None
+    return cfg
+
+
+def _make_env(run: Path, model: Any, cfg: RunConfig):
     from .env import MXSEnv
 
-    kwargs = {**load_run_config(run).env_kwargs(), **overrides}
-    env = MXSEnv(**kwargs)
+    try:
+        env = MXSEnv(**cfg.env_kwargs())
+    except (ValueError, TypeError) as exc:
+        raise RunError(f"{run / runs.CONFIG}: the environment refuses it: {exc}") from None
     if model.observation_space.shape != env.observation_space.shape:
-        raise RunError(f"{run / 'model.zip'}: observation has {model.observation_space.shape} "
-                       f"elements but {run / 'config.toml'} makes {env.observation_space.shape}: "
+        raise RunError(f"{run / runs.MODEL}: observation has {model.observation_space.shape} "
+                       f"elements but {run / runs.CONFIG} makes {env.observation_space.shape}: "
                        "model and config do not belong together")
     return env
 
 
-def fly_episode(model: Any, env: Any, *, seed: int | None = 0, deterministic: bool = True,
-                options: dict[str, Any] | None = None, t0: float = 0.0,
-                offset: tuple[float, float] = (0.0, 0.0)) -> tuple[dict[str, list], dict]:
-    """One episode; columns in the trajectory format (time from t0, position + offset)."""
-    obs, info = env.reset(seed=seed, options=options)
-    cols: dict[str, list] = {k: [] for k in ("time", *STATE_COLS, "alpha", "airspeed",
-                                             "elevator", "throttle", "pitch", "reward")}
-    total, n, done = 0.0, 0, False
-    while not done:
-        action, _ = model.predict(obs, deterministic=deterministic)
-        obs, reward, terminated, truncated, info = env.step(action)
-        n += 1
-        s = env.sim.state()
-        s[0] += offset[0]
-        s[2] += offset[1]
-        cols["time"].append(round(t0 + n * 0.01, 10))
-        for name, v in zip(STATE_COLS, s, strict=True):
-            cols[name].append(float(v))
-        for name in ("alpha", "airspeed", "elevator", "throttle", "pitch"):
-            cols[name].append(float(info[name]))
-        cols["reward"].append(float(reward))
-        total += reward
-        done = terminated or truncated
-    last = {k: cols[k][-1] for k in ("x", "z", "u", "w")}
-    summary = {
-        "manoeuvre": info["manoeuvre"], "steps": n, "end_reason": info["end_reason"],
-        "terminated": bool(terminated), "diverged": bool(info["diverged"]),
-        "terminal_reward": float(cols["reward"][-1]), "episode_reward": float(total),
-        "final_state": {**last, "pitch_deg": math.degrees(cols["pitch"][-1]),
-                        "alpha_deg": math.degrees(cols["alpha"][-1]),
-                        "airspeed": cols["airspeed"][-1]},
-    }
-    z_end = cols["z"][-1] - offset[1]
-    if info["manoeuvre"] == "hover":
-        summary["height_gained_m"] = -z_end
-    elif info["manoeuvre"] == "descent":
-        summary["drop_m"] = z_end
-    elif info["manoeuvre"] == "turnaround":
-        summary["steps_taken"] = n
-    return cols, summary
+def _eval_folder(run: Path) -> Path:
+    out = run / runs.EVAL
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise RunError(f"{out}: exists and is not a folder; move it away to evaluate")
+    return out
 
 
-def _figures(cols: dict[str, list], folder: Path, stem: str, title: str,
-             waypoints: Any = None) -> list[str]:
+def _stem(csv_name: str) -> str:
+    """The figure prefix for a CSV: output.csv -> "", hover_output.csv -> "hover_",
+    link_a_b.csv -> "link_a_b_"."""
+    if csv_name == "output.csv":
+        return ""
+    if csv_name.endswith("_output.csv"):
+        return csv_name[: -len("output.csv")]
+    return csv_name[: -len(".csv")] + "_"
+
+
+def figure_plan(run: Path, cfg: RunConfig, csv_names: list[str]) -> list[dict[str, Any]]:
+    """For each eval CSV: the figures drawn from it, their title and waypoints."""
+    names = list(cfg.env["manoeuvres"] or (cfg.env["manoeuvre"],))
+    plan = []
+    for csv_name in csv_names:
+        stem = _stem(csv_name)
+        if csv_name.startswith("link_"):
+            sequence = csv_name[len("link_"):-len(".csv")].split("_")
+            title, waypoints = f"Linked: {' then '.join(sequence)}", None
+        else:
+            manoeuvre = stem[:-1] if stem else names[0]
+            title = f"{cfg.description} — {manoeuvre}"
+            waypoints = (list(cfg.env["waypoints"]) if manoeuvre == "descent"
+                         and cfg.env["waypoints"] else None)
+        plan.append({"csv": csv_name, "title": title, "waypoints": waypoints,
+                     "side": f"{stem}side.png", "traces": f"{stem}traces.png"})
+    return plan
+
+
+def _check_figures(folder: Path, plan: list[dict[str, Any]]) -> None:
+    for item in plan:
+        for key in ("side", "traces"):
+            check_output(folder / item[key])
+
+
+def _draw(cols: dict[str, Any], folder: Path, item: dict[str, Any]) -> list[str]:
     from .plots import plot_side_view, plot_traces
 
     traj = {k: np.asarray(v) for k, v in cols.items()}
-    side = plot_side_view(traj, folder / f"{stem}side.png", title=title,
-                          waypoints=list(waypoints) if waypoints else None)
-    traces = plot_traces(traj, folder / f"{stem}traces.png", title=title)
-    return [side.name, traces.name]
+    plot_side_view(traj, folder / item["side"], title=item["title"], waypoints=item["waypoints"])
+    plot_traces(traj, folder / item["traces"], title=item["title"])
+    return [item["side"], item["traces"]]
+
+
+def _check_seed(seed: int) -> None:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+        raise RunError(f"--seed must be an integer in 0..{2**32 - 1:_}, got {seed!r}")
 
 
 def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
-                 airspeed_noise: float | None = None, gamma_noise: float | None = None,
-                 seed: int = 0) -> dict[str, Any]:
-    """Write eval/output*.csv, eval/summary.json and figures; return the summary."""
+                 airspeed_noise: float | None = None, alpha_noise: float | None = None,
+                 gamma_noise: float | None = None, seed: int = 0) -> dict[str, Any]:
+    """Fly `episodes` episodes per manoeuvre (seeds seed, seed + 1, ...); write the first
+    episode's CSV and figures, and eval/summary.json with success rate, terminal reward and
+    end reasons. Start noise given here replaces the run's own (validated as the config is)."""
     from . import trajectory
 
     run = Path(run)
-    model = load_model(run)
-    overrides = {k: v for k, v in (("airspeed_noise", airspeed_noise),
-                                   ("gamma_noise", gamma_noise)) if v is not None}
-    env = _make_env(run, model, **overrides)
-    out = run / "eval"
-    out.mkdir(exist_ok=True)
-    cfg = load_run_config(run)
-    result: dict[str, Any] = {"deterministic": deterministic, "episodes": episodes,
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or not (
+            1 <= episodes <= MAX_EPISODES):
+        raise RunError(f"--episodes must be an integer in 1..{MAX_EPISODES:_}, got {episodes!r}")
+    _check_seed(seed)
+    runs.require_run(run)
+    noise = {f"env.{k}": v for k, v in (("airspeed_noise", airspeed_noise),
+                                         ("alpha_noise", alpha_noise),
+                                         ("gamma_noise", gamma_noise)) if v is not None}
+    cfg = _config(run, noise)
+    out = _eval_folder(run)
+    model = runs.load_model(run)
+    env = _make_env(run, model, cfg)
+    names = list(env.manoeuvre_names)
+    csv_names = ["output.csv" if i == 0 else f"{m}_output.csv" for i, m in enumerate(names)]
+    plan = figure_plan(run, cfg, csv_names)
+    for name in [*csv_names, "summary.json"]:
+        check_output(out / name)
+    _check_figures(out, plan)
+
+    result: dict[str, Any] = {"deterministic": deterministic, "episodes": episodes, "seed": seed,
+                              "model": runs.MODEL,
+                              "start_noise": {k: cfg.env[k] for k in (
+                                  "airspeed_noise", "alpha_noise", "gamma_noise")},
                               "manoeuvres": {}}
-    for m_index, manoeuvre in enumerate(env.manoeuvre_names):
+    firsts = []
+    for manoeuvre in names:
         summaries = []
+        first_cols = None
         for ep in range(episodes):
             options = {"manoeuvre": manoeuvre} if env.multi else None
             cols, summary = fly_episode(model, env, seed=seed + ep, deterministic=deterministic,
                                         options=options)
             summaries.append(summary)
             if ep == 0:
-                stem = "" if m_index == 0 else f"{manoeuvre}_"
-                trajectory.write_csv(out / f"{stem}output.csv", cols)
-                summary["figures"] = _figures(cols, out, stem, f"{cfg.description} — {manoeuvre}",
-                                              waypoints=getattr(env.rewards[manoeuvre],
-                                                                "waypoints", None))
-        rewards = np.array([s["terminal_reward"] for s in summaries])
+                first_cols = cols
+        firsts.append(first_cols)
+        stats = aggregate(summaries)
         result["manoeuvres"][manoeuvre] = {
-            "first_episode": summaries[0], "terminal_reward_mean": float(rewards.mean()),
-            "terminal_reward_std": float(rewards.std()),
-            "end_reasons": sorted({s["end_reason"] for s in summaries}),
+            "first_episode": summaries[0], **stats,
+            "end_reasons": sorted(stats["end_reasons"]),
+            "end_reason_fractions": stats["end_reasons"],
         }
-    (out / "summary.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+    # Everything is flown: now write, CSVs and figures first, the summary last.
+    for cols, csv_name, item, manoeuvre in zip(firsts, csv_names, plan, names, strict=True):
+        trajectory.write_csv(out / csv_name, cols)
+        result["manoeuvres"][manoeuvre]["first_episode"]["figures"] = _draw(cols, out, item)
+    write_atomic(out / "summary.json", json.dumps(result, indent=2, sort_keys=True) + "\n")
     return result
 
 
@@ -137,12 +177,24 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]
     from . import trajectory
 
     run = Path(run)
-    model = load_model(run)
-    env = _make_env(run, model)
-    unknown = [m for m in sequence if m not in env.manoeuvre_names]
-    if not env.multi or unknown:
-        raise RunError(f"{run / 'config.toml'}: link needs a multi-manoeuvre run that knows "
-                       f"{', '.join(sequence)}; this one flies {', '.join(env.manoeuvre_names)}")
+    if not sequence:
+        raise RunError("--sequence needs at least one manoeuvre, e.g. descent,hover")
+    _check_seed(seed)
+    runs.require_run(run)
+    cfg = _config(run)
+    out = _eval_folder(run)
+    known = list(cfg.env["manoeuvres"] or (cfg.env["manoeuvre"],))
+    unknown = [m for m in sequence if m not in known]
+    if not cfg.env["manoeuvres"] or unknown:
+        raise RunError(f"{run / runs.CONFIG}: link needs a multi-manoeuvre run that knows "
+                       f"{', '.join(sequence)}; this one flies {', '.join(known)}")
+    name = "link_" + "_".join(sequence)
+    plan = figure_plan(run, cfg, [f"{name}.csv"])
+    for target in (f"{name}.csv", f"{name}.json"):
+        check_output(out / target)
+    _check_figures(out, plan)
+    model = runs.load_model(run)
+    env = _make_env(run, model, cfg)
     parts: list[dict[str, list]] = []
     summaries = []
     offset, t0, state = (0.0, 0.0), 0.0, None
@@ -156,6 +208,8 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]
         cols["segment"] = [i] * len(cols["time"])
         parts.append(cols)
         summaries.append(summary)
+        if summary["diverged"] or not cols["time"]:
+            break  # nothing sensible to carry on from
         s = env.sim.state()
         # Position is re-based at the switch (x' = x - x_T1); everything else carries on.
         offset = (cols["x"][-1], cols["z"][-1])
@@ -163,12 +217,41 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]
         state = {"u": s[3], "w": s[5], "theta": env.sim.pitch, "q": s[11],
                  "elevator": env._elevator, "throttle": env._throttle}
     merged = {k: [v for p in parts for v in p[k]] for k in parts[0]}
-    out = run / "eval"
-    out.mkdir(exist_ok=True)
-    name = "link_" + "_".join(sequence)
     trajectory.write_csv(out / f"{name}.csv", merged)
-    figures = _figures(merged, out, f"{name}_", f"Linked: {' then '.join(sequence)}")
+    figures = _draw(merged, out, plan[0])
     result = {"sequence": sequence, "segments": summaries, "figures": figures,
-              "csv": f"{name}.csv"}
-    (out / f"{name}.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+              "csv": f"{name}.csv", "seed": seed}
+    write_atomic(out / f"{name}.json",
+                 json.dumps(result, indent=2, sort_keys=True, default=_json_default) + "\n")
     return result
+
+
+def _json_default(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    raise TypeError(type(v).__name__)
+
+
+def redraw(run: Path) -> list[Path]:
+    """Draw evaluate's and link's figures again from the CSVs in RUN/eval (same names, same
+    titles); every destination is checked before anything is drawn."""
+    from . import trajectory
+
+    run = Path(run)
+    runs.require_run(run)
+    cfg = _config(run)
+    folder = _eval_folder(run)
+    names = [p.name for p in sorted(folder.glob("*output.csv")) if p.is_file()] if (
+        folder.is_dir()) else []
+    names += [p.name for p in sorted(folder.glob("link_*.csv")) if p.is_file()] if (
+        folder.is_dir()) else []
+    if not names:
+        raise RunError(f"{folder} has no output CSV; run `jsbsim-mxs evaluate {run}` first")
+    plan = figure_plan(run, cfg, names)
+    _check_figures(folder, plan)
+    trajectories = [trajectory.read_csv(folder / item["csv"]) for item in plan]
+    written = []
+    for traj, item in zip(trajectories, plan, strict=True):
+        _draw(traj, folder, item)
+        written += [folder / item["side"], folder / item["traces"]]
+    return written

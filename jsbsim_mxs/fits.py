@@ -10,7 +10,9 @@ raise `FitsError` naming the file and the key.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,6 +58,36 @@ POSITIVE = {
     ("geometry", "tail_chord_m"), ("geometry", "downwash_aspect_ratio"),
     ("environment", "air_density_kgm3"), ("environment", "gravity_mps2"),
 }
+
+
+# Plausible ranges (inclusive) for a small fixed-wing model; outside them JSBSim produces NaN
+# or nonsense long before anyone notices. (section, key) -> (lo, hi).
+RANGES = {
+    ("mass", "mass_kg"): (0.01, 1000.0),
+    ("mass", "ixx_kgm2"): (1e-6, 1000.0), ("mass", "iyy_kgm2"): (1e-6, 1000.0),
+    ("mass", "izz_kgm2"): (1e-6, 1000.0),
+    ("geometry", "wing_area_m2"): (1e-4, 100.0), ("geometry", "wing_chord_m"): (1e-3, 20.0),
+    ("geometry", "tail_area_m2"): (1e-4, 100.0), ("geometry", "tail_chord_m"): (1e-3, 20.0),
+    ("geometry", "tail_arm_m"): (-20.0, 20.0),
+    ("geometry", "ref_point_forward_of_cg_m"): (-5.0, 5.0),
+    ("geometry", "downwash_aspect_ratio"): (0.1, 50.0),
+    ("geometry", "tail_setting_deg"): (-30.0, 30.0),
+    ("environment", "air_density_kgm3"): (0.01, 2.0),
+    ("environment", "gravity_mps2"): (0.1, 100.0),
+    ("elevator", "published_airspeed_mps"): (0.1, 100.0),
+    ("elevator", "limit_deg"): (0.1, 90.0),
+    ("wing_drag", "blend_deg"): (0.1, 179.9),
+}
+# Logistic sharpness k of H(x, p, k): a step needs k > 0 (k <= 0 turns it over or flat).
+SHARPNESS = (
+    ("smooth_step", "default_sharpness"), ("wing_lift", "stall_sharpness"),
+    ("wing_lift", "decay_sharpness"), ("wing_lift", "reversal_sharpness"),
+    ("wing_drag", "blend_sharpness"), ("tail_lift", "reversal_sharpness"),
+    ("tail_drag", "inner_sharpness"), ("tail_drag", "middle_sharpness"),
+    ("tail_drag", "outer_sharpness"),
+)
+NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_-]{0,63}")
+MAX_DESCRIPTION = 300
 
 
 class FitsError(ValueError):
@@ -133,9 +165,13 @@ def _number(file: Path, key: str, value: Any) -> float:
     # bool is an int subclass in Python; `true` is never a coefficient.
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise FitsError(f"{file}: {key} must be a number, got {type(value).__name__} {value!r}")
-    if not math.isfinite(value):
+    try:
+        number = float(value)
+    except OverflowError:  # a TOML integer of hundreds of digits
+        raise FitsError(f"{file}: {key} is too large ({len(str(abs(value)))} digits)") from None
+    if not math.isfinite(number):
         raise FitsError(f"{file}: {key} must be finite, got {value!r}")
-    return float(value)
+    return number
 
 
 def _check_keys(file: Path, where: str, got: dict[str, Any], expected: tuple[str, ...]) -> None:
@@ -156,16 +192,22 @@ def load_fits(path: str | Path | None = None) -> Fits:
     except OSError as exc:
         raise FitsError(f"{file}: cannot read fits file ({exc.strerror})") from None
     try:
-        doc = tomllib.loads(raw_bytes.decode("utf-8"))
+        doc = tomllib.loads(raw_bytes.decode("utf-8-sig"))  # a byte-order mark is not text
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise FitsError(f"{file}: not valid TOML ({exc})") from None
 
     _check_keys(file, "", {k: v for k, v in doc.items() if k not in SCHEMA}, TOP_LEVEL)
-    if doc["schema_version"] != 1:
-        raise FitsError(f"{file}: schema_version must be 1, got {doc['schema_version']!r}")
+    version = doc["schema_version"]
+    if isinstance(version, bool) or not isinstance(version, int) or version != 1:
+        raise FitsError(f"{file}: schema_version must be the integer 1, got {version!r}")
     for key in ("name", "description"):
         if not isinstance(doc[key], str) or not doc[key]:
             raise FitsError(f"{file}: {key} must be a non-empty string")
+    # The name becomes a folder and file name (aircraft/<name>/<name>.xml): a plain identifier.
+    if not NAME_RE.fullmatch(doc["name"]):
+        raise FitsError(f"{file}: name must be a plain identifier (letters, digits, _ and -, "
+                        f"at most 64, not starting with a digit or -), got {doc['name'][:80]!r}")
+    _check_description(file, doc["description"])
     mode = doc["elevator_airspeed_mode"]
     if mode not in ELEVATOR_MODES:
         raise FitsError(f"{file}: elevator_airspeed_mode must be one of "
@@ -196,6 +238,7 @@ def load_fits(path: str | Path | None = None) -> Fits:
     lo, hi = sections["elevator"].clamp_min_mps, sections["elevator"].clamp_max_mps
     if not 0 < lo < hi:
         raise FitsError(f"{file}: elevator.clamp_min_mps must be below clamp_max_mps and positive")
+    _check_physics(file, sections)
 
     trims = doc["trim"]
     if not isinstance(trims, list) or not trims:
@@ -205,7 +248,9 @@ def load_fits(path: str | Path | None = None) -> Fits:
         if not isinstance(row, dict):
             raise FitsError(f"{file}: trim[{i}] must be a table")
         _check_keys(file, f"trim[{i}].", row, TRIM_KEYS)
-        points.append(TrimPoint(*(_number(file, f"trim[{i}].{k}", row[k]) for k in TRIM_KEYS)))
+        point = TrimPoint(*(_number(file, f"trim[{i}].{k}", row[k]) for k in TRIM_KEYS))
+        _check_trim(file, i, point, points, sections["elevator"].limit_deg)
+        points.append(point)
 
     return Fits(
         path=file,
@@ -216,3 +261,80 @@ def load_fits(path: str | Path | None = None) -> Fits:
         sections=sections,
         trim=tuple(points),
     )
+
+
+def _check_description(file: Path, text: str) -> None:
+    """The description goes into XML comments and text: it must be safe there."""
+    if len(text) > MAX_DESCRIPTION:
+        raise FitsError(f"{file}: description is {len(text)} characters; at most "
+                        f"{MAX_DESCRIPTION}")
+    if "--" in text or text.endswith("-"):
+        raise FitsError(f"{file}: description must not contain '--' or end with '-' (it is "
+                        "written into XML comments)")
+    bad = next((c for c in text if not c.isprintable()), None)
+    if bad is not None:
+        raise FitsError(f"{file}: description must be one line of printable text, has "
+                        f"{bad!r}")
+
+
+def _check_physics(file: Path, sec: dict[str, Section]) -> None:
+    """Physical ranges and the orderings the curve shapes assume."""
+
+    def get(section: str, key: str) -> float:
+        return sec[section].as_dict()[key]
+
+    def fail(key: str, why: str) -> None:
+        raise FitsError(f"{file}: {key} {why}")
+
+    for (section, key), (lo, hi) in RANGES.items():
+        v = get(section, key)
+        if not lo <= v <= hi:
+            fail(f"{section}.{key}", f"must be within {lo:g}..{hi:g}, got {v!r}")
+    for section, key in SHARPNESS:
+        if get(section, key) <= 0:
+            fail(f"{section}.{key}", f"must be > 0 (a logistic step's sharpness), got "
+                 f"{get(section, key)!r}")
+    w = sec["wing_lift"].as_dict()
+    neg, pos = w["alpha_neg_stall_rad"], w["alpha_pos_stall_rad"]
+    if not -math.pi / 2 < neg < 0 < pos < math.pi / 2:
+        fail("wing_lift.alpha_neg_stall_rad / alpha_pos_stall_rad",
+             f"must satisfy -pi/2 < negative stall < 0 < positive stall < pi/2, got {neg!r}, "
+             f"{pos!r}")
+    order = [(-180.0, "-180"), (-w["reversal_deg"], "-wing_lift.reversal_deg"),
+             (w["alpha_neg_decay_deg"], "wing_lift.alpha_neg_decay_deg"),
+             (math.degrees(neg), "wing_lift.alpha_neg_stall_rad (in deg)"),
+             (math.degrees(pos), "wing_lift.alpha_pos_stall_rad (in deg)"),
+             (w["alpha_pos_decay_deg"], "wing_lift.alpha_pos_decay_deg"),
+             (w["reversal_deg"], "wing_lift.reversal_deg"), (180.0, "180")]
+    _increasing(file, order)
+    t = sec["tail_lift"].as_dict()
+    _increasing(file, [(0.0, "0"), (t["linear_deg"], "tail_lift.linear_deg"),
+                       (t["plateau_end_deg"], "tail_lift.plateau_end_deg"),
+                       (t["reversal_deg"], "tail_lift.reversal_deg"), (180.0, "180")])
+    d = sec["tail_drag"].as_dict()
+    _increasing(file, [(0.0, "0"), (d["inner_deg"], "tail_drag.inner_deg"),
+                       (d["middle_deg"], "tail_drag.middle_deg"),
+                       (d["outer_deg"], "tail_drag.outer_deg"), (180.0, "180")])
+
+
+def _increasing(file: Path, items: list[tuple[float, str]]) -> None:
+    for (a, name_a), (b, name_b) in itertools.pairwise(items):
+        if not a < b:
+            raise FitsError(f"{file}: {name_b} must be above {name_a} ({b:g} <= {a:g}): the "
+                            "curve's regions must follow one another")
+
+
+def _check_trim(file: Path, i: int, p: TrimPoint, earlier: list[TrimPoint],
+                limit_deg: float) -> None:
+    where = f"{file}: trim[{i}]"
+    if not 0 < p.airspeed_mps <= 60:
+        raise FitsError(f"{where}.airspeed_mps must be within 0..60 m/s, got {p.airspeed_mps!r}")
+    if any(math.isclose(q.airspeed_mps, p.airspeed_mps, abs_tol=1e-9) for q in earlier):
+        raise FitsError(f"{where}.airspeed_mps {p.airspeed_mps:g} m/s is given twice")
+    if not 0.0 <= p.throttle <= 1.0:
+        raise FitsError(f"{where}.throttle must be within 0..1, got {p.throttle!r}")
+    if not -90.0 <= p.alpha_deg <= 90.0:
+        raise FitsError(f"{where}.alpha_deg must be within -90..90, got {p.alpha_deg!r}")
+    if abs(p.elevator_deg) > limit_deg:
+        raise FitsError(f"{where}.elevator_deg {p.elevator_deg!r} is beyond elevator.limit_deg "
+                        f"({limit_deg:g})")

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from jsbsim_mxs.files import atomic_path
 from jsbsim_mxs.trajectory import pitch_of
 
 # Side profile of the aircraft in body axes (x forward, z down, metres, origin at the reference
@@ -74,12 +75,13 @@ def _segments(traj: Mapping[str, Any]) -> list[tuple[int, int, str]]:
 
 
 def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
+    """Save atomically: a temporary file beside `path`, renamed over it once complete."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
-    fig.savefig(out, dpi=_DPI)
+    with atomic_path(out, suffix=out.suffix) as tmp:
+        fig.savefig(tmp, dpi=_DPI, format=out.suffix[1:] or "png")
     return out
 
 

@@ -1,10 +1,9 @@
-"""The training subcommands of `jsbsim-mxs`: train, evaluate, plot, link."""
+"""The training subcommands of `jsbsim-mxs`: train, status, evaluate, plot, link."""
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 import tomllib
 from pathlib import Path
@@ -14,11 +13,17 @@ from typing import Any
 OVERRIDES = {
     "steps": "train.timesteps", "seed": "train.seed", "n_envs": "train.n_envs",
     "vec_env": "train.vec_env", "checkpoint_every": "train.checkpoint_every",
-    "depth": "policy.depth", "width": "policy.width", "x_lim": "env.x_lim",
-    "u_lim": "env.u_lim", "w_climb": "env.w_climb", "w_theta": "env.w_theta",
-    "w_wp": "env.w_wp", "airspeed_noise": "env.airspeed_noise",
+    "eval_every": "train.eval_every", "depth": "policy.depth", "width": "policy.width",
+    "x_lim": "env.x_lim", "u_lim": "env.u_lim", "w_climb": "env.w_climb",
+    "w_theta": "env.w_theta", "w_wp": "env.w_wp", "airspeed_noise": "env.airspeed_noise",
     "alpha_noise": "env.alpha_noise", "gamma_noise": "env.gamma_noise",
 }
+
+
+def _usage(message: str) -> Exception:
+    from .cli import UsageError
+
+    return UsageError(message)
 
 
 def _parse_set(items: list[str]) -> dict[str, Any]:
@@ -26,7 +31,7 @@ def _parse_set(items: list[str]) -> dict[str, Any]:
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
-            raise argparse.ArgumentTypeError(f"--set takes KEY=VALUE, got {item!r}")
+            raise _usage(f"--set takes KEY=VALUE (e.g. ppo.learning_rate=1e-4), got {item!r}")
         try:
             out[key.strip()] = tomllib.loads(f"v = {text}")["v"]
         except tomllib.TOMLDecodeError:
@@ -35,97 +40,149 @@ def _parse_set(items: list[str]) -> dict[str, Any]:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from .config import load_config, load_preset, load_waypoints
-    from .train import load_run_config, train
+    from . import runs
+    from .config import describe_changes, load_config, load_preset, load_waypoints
+    from .train import resume_run, rollout_steps, train, whole_rollouts
 
     if args.resume:
+        fixed = [opt for opt in (*OVERRIDES, "out", "waypoints")
+                 if opt != "steps" and getattr(args, opt) is not None] + (
+            ["set"] if args.set else [])
+        if fixed:
+            raise _usage(f"--resume continues a run with its own config.toml; "
+                         f"--{fixed[0].replace('_', '-')} cannot be given with it (only "
+                         "--steps, to set a new total)")
         run = Path(args.resume)
-        cfg = load_run_config(run)
-        train(cfg, run, resume=True, progress=not args.no_progress,
-              evaluate_after=not args.no_eval)
+        resume_run(run, steps=args.steps, progress=not args.no_progress, argv=args.argv)
+        _evaluate_after(run, args)
         print(f"finished {run}")
         return 0
-    cfg = load_config(args.config) if args.config else load_preset(args.preset or "E")
+    base = load_config(args.config) if args.config else load_preset(args.preset or "E")
     overrides = {key: getattr(args, opt) for opt, key in OVERRIDES.items()
                  if getattr(args, opt) is not None}
     if args.waypoints:
         overrides["env.waypoints"] = [list(p) for p in load_waypoints(args.waypoints)]
     overrides.update(_parse_set(args.set))
-    if overrides:
-        cfg = cfg.with_overrides(overrides, source="command line")
+    cfg = base.with_overrides(overrides, source="command line") if overrides else base
+    if cfg != base and "description" not in overrides:
+        cfg = cfg.with_overrides({"description": describe_changes(base, cfg)},
+                                 source="command line")
     label = args.preset or ("run" if args.config else "E")
     out = Path(args.out) if args.out else Path("runs") / time.strftime(f"{label}-%Y%m%d-%H%M%S")
-    if (out / "model.zip").exists() or (out / "config.toml").exists():
-        print(f"jsbsim-mxs train: error: {out} already holds a run; choose another --out or "
-              f"--resume {out}", file=sys.stderr)
-        return 2
-    print(f"training {cfg.description} for {cfg.train['timesteps']:,} steps into {out}")
-    train(cfg, out, progress=not args.no_progress, evaluate_after=not args.no_eval)
-    print(f"finished {out}: model.zip, config.toml, metadata.json, eval/")
+    runs.check_new_folder(out)
+    requested = int(cfg.train["timesteps"])
+    total = whole_rollouts(requested, cfg)
+    note = (f" ({requested:,} asked for, rounded up: PPO trains whole rollouts of "
+            f"{rollout_steps(cfg):,} steps)" if total != requested else "")
+    print(f"training {cfg.description} for {total:,} steps{note} into {out}")
+    train(cfg, out, progress=not args.no_progress, argv=args.argv)
+    _evaluate_after(out, args)
+    print(f"finished {out}: model.zip, best_model.zip, config.toml, metadata.json, eval/")
+    return 0
+
+
+def _evaluate_after(run: Path, args: argparse.Namespace) -> None:
+    from . import runs
+    from .evaluate import evaluate_run
+
+    episodes = int(runs.load_config(run).train["eval_episodes"])
+    if not args.no_eval and episodes > 0:
+        evaluate_run(run, episodes=episodes)
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    from . import runs
+
+    run = Path(args.run)
+    runs.require_run(run)
+    meta = runs.read_metadata(run)
+    if args.json:
+        print(json.dumps(meta, indent=2, sort_keys=True))
+        return 0
+    status = meta.get("status", "?") + (f" ({meta['status_note']})"
+                                         if meta.get("status_note") else "")
+    sessions = meta.get("sessions") or []
+    print(f"{run}: {meta.get('description', '')}")
+    print(f"  status     {status}")
+    print(f"  steps      {meta.get('timesteps_done', 0):,} of {meta.get('timesteps_planned', 0):,}"
+          f" saved (last checkpoint: {meta.get('last_checkpoint') or 'none'})")
+    print(f"  wall time  {meta.get('wall_time_s', 0.0):,.1f} s over {len(sessions) or 1} "
+          f"session(s), {meta.get('steps_per_s') or 0:,.0f} steps/s")
+    best = meta.get("best")
+    if best:
+        print(f"  best       success {best['success_rate']:.2f}, terminal reward "
+              f"{best['terminal_reward_mean']:.3f} at {best['timesteps']:,} steps "
+              f"({runs.BEST_MODEL})")
     return 0
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from .evaluate import evaluate_run
 
+    noise = {"airspeed_noise": args.airspeed_noise, "alpha_noise": args.alpha_noise,
+             "gamma_noise": args.gamma_noise}
+    if args.noise:
+        if args.airspeed_noise is not None or args.alpha_noise is not None:
+            raise _usage("give --noise or --airspeed-noise/--alpha-noise, not both")
+        noise["airspeed_noise"], noise["alpha_noise"] = args.noise
     result = evaluate_run(Path(args.run), episodes=args.episodes,
-                          deterministic=not args.stochastic,
-                          airspeed_noise=args.noise[0] if args.noise else None,
-                          gamma_noise=args.noise[1] if args.noise else None, seed=args.seed)
+                          deterministic=not args.stochastic, seed=args.seed, **noise)
     for name, r in result["manoeuvres"].items():
         first = r["first_episode"]
-        print(f"{name}: terminal reward {r['terminal_reward_mean']:.3f} ± "
-              f"{r['terminal_reward_std']:.3f} over {args.episodes} episode(s); first episode "
-              f"ended by {first['end_reason']} after {first['steps']} steps")
+        print(f"{name}: success {r['success_rate']:.2f}, terminal reward "
+              f"{r['terminal_reward_mean']:.3f} ± {r['terminal_reward_std']:.3f} over "
+              f"{args.episodes} episode(s); first episode ended by {first['end_reason']} after "
+              f"{first['steps']} steps")
     print(f"wrote {Path(args.run) / 'eval'}")
     return 0
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from . import trajectory
-    from .plots import plot_side_view, plot_traces
+    from .evaluate import redraw
 
-    run = Path(args.run)
-    csvs = sorted((run / "eval").glob("*output.csv")) + sorted((run / "eval").glob("link_*.csv"))
-    if not csvs:
-        print(f"jsbsim-mxs plot: error: {run / 'eval'} has no output CSV; run "
-              f"`jsbsim-mxs evaluate {run}` first", file=sys.stderr)
-        return 2
-    for csv in csvs:
-        traj = trajectory.read_csv(csv)
-        stem = csv.with_suffix("")
-        print(plot_side_view(traj, f"{stem}_side.png", title=csv.name))
-        print(plot_traces(traj, f"{stem}_traces.png", title=csv.name))
+    for path in redraw(Path(args.run)):
+        print(path)
     return 0
 
 
 def cmd_link(args: argparse.Namespace) -> int:
     from .evaluate import link_run
 
-    result = link_run(Path(args.run), [s.strip() for s in args.sequence.split(",") if s.strip()])
+    names = [s.strip() for s in args.sequence.split(",")]
+    if not any(names):
+        raise _usage("--sequence needs at least one manoeuvre, e.g. descent,hover")
+    if not all(names):
+        raise _usage(f"--sequence has an empty name: {args.sequence!r}")
+    result = link_run(Path(args.run), names, seed=args.seed)
     print(json.dumps({k: result[k] for k in ("sequence", "csv", "figures")}))
     return 0
 
 
 def add_training_commands(sub: Any) -> None:
-    t = sub.add_parser("train", help="train a PPO agent (presets A..G of the paper)",
-                       description="Train SB3 PPO on a manoeuvre. Start from a preset (the "
-                                   "paper's runs A..G) or a config file, override any setting, "
-                                   "and get a run folder with model, config, metadata, "
-                                   "checkpoints, TensorBoard logs and an evaluation.")
+    t = sub.add_parser(
+        "train", help="train a PPO agent (presets A..G of the paper)",
+        description="Train SB3 PPO on a manoeuvre. Start from a preset (the paper's runs A..G) "
+                    "or a config file, override any setting, and get a run folder with model, "
+                    "best model, config, metadata, checkpoints, episode logs, TensorBoard logs "
+                    "with evaluations during training, and an evaluation. The total is rounded "
+                    "up to whole PPO rollouts. Ctrl-C saves a checkpoint; --resume continues.")
     src = t.add_mutually_exclusive_group()
     src.add_argument("--preset", choices=list("ABCDEFG"),
                      help="A descent, B descent+waypoints, C hover, D turnaround, E climb "
                           "(default), F/G hover+descent one network")
     src.add_argument("--config", help="a run config TOML (copy a preset from jsbsim_mxs/presets)")
-    src.add_argument("--resume", metavar="RUN", help="continue RUN from its last checkpoint")
-    t.add_argument("--out", help="run folder (default runs/<preset>-<timestamp>)")
-    t.add_argument("--steps", type=int, help="total timesteps")
-    t.add_argument("--seed", type=int)
+    src.add_argument("--resume", metavar="RUN",
+                     help="continue RUN from its newest valid checkpoint to its planned total; "
+                          "with --steps N to a new total (a finished run is only extended so)")
+    t.add_argument("--out", help="run folder: new or empty (default runs/<preset>-<timestamp>)")
+    t.add_argument("--steps", type=int, help="total timesteps (rounded up to whole rollouts)")
+    t.add_argument("--seed", type=int, help="0..4294967295")
     t.add_argument("--n-envs", type=int,
                    help="parallel envs (1 = the published algorithm; more changes the batch)")
     t.add_argument("--vec-env", choices=["dummy", "subproc"])
     t.add_argument("--checkpoint-every", type=int, help="steps between checkpoints")
+    t.add_argument("--eval-every", type=int,
+                   help="steps between evaluations during training (0: none; default 20000)")
     t.add_argument("--depth", type=int, help="hidden layers")
     t.add_argument("--width", type=int, help="units per hidden layer")
     for opt in ("x-lim", "u-lim", "w-climb", "w-theta", "w-wp", "airspeed-noise",
@@ -138,18 +195,35 @@ def add_training_commands(sub: Any) -> None:
     t.add_argument("--no-eval", action="store_true", help="skip the evaluation after training")
     t.set_defaults(func=cmd_train)
 
+    s = sub.add_parser("status", help="how a run stands: status, steps, wall time, best model",
+                       description="Read RUN's metadata. A run whose process died without "
+                                   "saying so (kill -9, a crash) shows as interrupted.")
+    s.add_argument("run")
+    s.add_argument("--json", action="store_true", help="the whole metadata as JSON")
+    s.set_defaults(func=cmd_status)
+
     e = sub.add_parser("evaluate", help="evaluate a run (deterministic by default)",
                        description="Fly a trained run and write eval/output.csv, "
-                                   "eval/summary.json and figures.")
+                                   "eval/summary.json (success rate, terminal reward, end "
+                                   "reasons) and the figures side.png, traces.png.")
     e.add_argument("run")
-    e.add_argument("--episodes", type=int, default=1)
+    e.add_argument("--episodes", type=int, default=1, help="episodes per manoeuvre (1)")
     e.add_argument("--stochastic", action="store_true", help="sample actions")
-    e.add_argument("--noise", type=float, nargs=2, metavar=("AIRSPEED", "GAMMA"),
-                   help="start noise half-ranges (m/s, rad)")
-    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--noise", type=float, nargs=2, metavar=("AIRSPEED", "ALPHA"),
+                   help="start noise half-ranges in the published run G form (m/s, rad); "
+                        "short for --airspeed-noise A --alpha-noise B")
+    e.add_argument("--airspeed-noise", type=float, help="start airspeed half-range, m/s")
+    e.add_argument("--alpha-noise", type=float,
+                   help="angle of attack half-range, rad (body velocity rotated, attitude trim)")
+    e.add_argument("--gamma-noise", type=float,
+                   help="flight path half-range, rad (pitch moved, alpha at trim)")
+    e.add_argument("--seed", type=int, default=0, help="seed of the first episode (0)")
     e.set_defaults(func=cmd_evaluate)
 
-    p = sub.add_parser("plot", help="redraw a run's figures from its eval CSVs")
+    p = sub.add_parser("plot", help="redraw a run's figures from its eval CSVs",
+                       description="Draw evaluate's and link's figures (side.png, traces.png, "
+                                   "<manoeuvre>_side.png, link_*_side.png, ...) again from "
+                                   "the CSVs in RUN/eval.")
     p.add_argument("run")
     p.set_defaults(func=cmd_plot)
 
@@ -158,4 +232,5 @@ def add_training_commands(sub: Any) -> None:
                                    "end, then the next from the state reached, position re-based.")
     k.add_argument("run")
     k.add_argument("--sequence", default="descent,hover", help="comma-separated (descent,hover)")
+    k.add_argument("--seed", type=int, default=0, help="seed of the first episode (0)")
     k.set_defaults(func=cmd_link)

@@ -7,14 +7,16 @@ world to body, so a pure pitch ``θ`` is ``(0, sin θ/2, 0, cos θ/2)``.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import os
-import uuid
-from collections.abc import Mapping, Sequence
-from pathlib import Path
+from collections.abc import Iterator, Mapping, Sequence
+from typing import Any
 
 import numpy as np
+
+from .files import atomic_path
 
 COLUMNS: tuple[str, ...] = (
     "time", "x", "y", "z", "u", "v", "w", "qx", "qy", "qz", "qw",
@@ -74,27 +76,48 @@ def write_csv(path: str | os.PathLike[str], data: Mapping[str, np.ndarray | list
 
     # Format everything before touching the disk, so bad data never creates a file.
     rows = [[_format_cell(name, arrays[name][i], i + 1) for name in names] for i in range(n)]
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    # A unique hidden name in the same folder, so os.replace is atomic; plain open() (not
-    # mkstemp) keeps the usual umask permissions on the final file.
-    tmp = target.parent / f".{target.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp"
-    try:
-        with open(tmp, "x", newline="", encoding="utf-8") as fh:
-            writer = csv.writer(fh, lineterminator="\n")
-            writer.writerow(names)
-            writer.writerows(rows)
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "x", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(names)
+        writer.writerows(rows)
+
+
+class RowWriter:
+    """Streams rows to a trajectory CSV (constant memory); see `open_writer`."""
+
+    def __init__(self, fh: Any, names: list[str]) -> None:
+        self._writer = csv.writer(fh, lineterminator="\n")
+        self.names = names
+        self.rows = 0
+        self._writer.writerow(names)
+
+    def write(self, values: Sequence[object]) -> None:
+        """One row, values in the order of `names`, formatted as `write_csv` formats them."""
+        self.rows += 1
+        self._writer.writerow([_format_cell(n, v, self.rows)
+                               for n, v in zip(self.names, values, strict=True)])
+
+
+@contextlib.contextmanager
+def open_writer(path: str | os.PathLike[str],
+                names: Sequence[str] = COLUMNS) -> Iterator[RowWriter]:
+    """Write a trajectory row by row: the file appears at `path`, complete, only when the block
+    ends without an error (otherwise nothing is written)."""
+    unknown = sorted(set(names) - set(COLUMNS) - set(EXTRA_COLUMNS))
+    if unknown:
+        raise ValueError(f"unknown trajectory column(s): {', '.join(unknown)}")
+    ordered = _ordered_columns(names)
+    if list(names) != ordered or any(c not in names for c in COLUMNS):
+        raise ValueError(f"columns must be {', '.join(COLUMNS)} then optional ones in order")
+    with atomic_path(path) as tmp, open(tmp, "x", newline="", encoding="utf-8") as fh:
+        yield RowWriter(fh, ordered)
 
 
 def read_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     """Read a trajectory CSV into float arrays (``manoeuvre`` str, ``segment`` int)."""
     where = str(path)
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
             lines = list(csv.reader(fh))
     except FileNotFoundError:
         raise TrajectoryError(f"{where}: no such file") from None

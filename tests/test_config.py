@@ -178,6 +178,8 @@ def test_minimal_file_takes_defaults(tmp_path):
         "vec_env": "dummy",
         "checkpoint_every": 50_000,
         "eval_episodes": 1,
+        "eval_every": 20_000,
+        "eval_during_episodes": 3,
     }
 
 

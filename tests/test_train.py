@@ -63,17 +63,30 @@ def test_resume_continues_to_the_planned_total(climb_run: Path, tmp_path: Path) 
 
     run = tmp_path / "E"
     shutil.copytree(climb_run, run)
+    # As an interruption right after the checkpoint at 1024 steps leaves it.
     (run / "checkpoints" / "ckpt_2048_steps.zip").unlink()
     (run / "model.zip").unlink()
+    meta = json.loads((run / "metadata.json").read_text())
+    meta.update(status="interrupted", timesteps_done=1024)
+    (run / "metadata.json").write_text(json.dumps(meta))
     assert main(["train", "--resume", str(run), "--no-progress", "--no-eval"]) == 0
     meta = json.loads((run / "metadata.json").read_text())
-    assert meta["timesteps_done"] == 2048 and meta["resumed_from"] == "ckpt_1024_steps.zip"
+    assert meta["timesteps_done"] == 2048 and meta["status"] == "finished"
+    assert meta["sessions"][-1]["resumed_from"] == "ckpt_1024_steps.zip"
+    assert len(meta["sessions"]) == 2
     assert (run / "model.zip").is_file()
 
 
-def test_plot_redraws_figures(climb_run: Path) -> None:
+def test_plot_redraws_evaluates_own_figures(climb_run: Path) -> None:
+    eval_dir = climb_run / "eval"
+    before = {p.name: p.read_bytes() for p in eval_dir.iterdir()}
+    for name in ("side.png", "traces.png"):
+        (eval_dir / name).unlink()
     assert main(["plot", str(climb_run)]) == 0
-    assert (climb_run / "eval" / "output_side.png").stat().st_size > 10_000
+    after = {p.name: p.read_bytes() for p in eval_dir.iterdir()}
+    assert sorted(after) == sorted(before)  # no new names beside evaluate's
+    assert after["side.png"] == before["side.png"]  # redrawn, byte for byte
+    assert after["traces.png"] == before["traces.png"]
 
 
 def test_missing_and_corrupt_model_are_one_line_errors(climb_run: Path, tmp_path: Path,

@@ -1,0 +1,151 @@
+"""Files that are either complete or absent, and destinations that are safe to write.
+
+Every file the package writes goes to a hidden temporary name in the destination's own folder and
+is renamed over the destination only once it is complete (and flushed to disk), so a crash, a
+``kill -9`` or a full disk never leaves a half-written file under the real name. A destination
+that exists and is not a regular file (a folder, a symbolic link, a device such as ``/dev/null``,
+a pipe) is refused: renaming onto it would replace it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import secrets
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+
+TMP_MARK = ".tmp"
+
+
+class OutputError(ValueError):
+    """A destination that cannot be written; the message names the path and why."""
+
+
+def _why_not(path: Path) -> str | None:
+    if path.is_symlink():
+        return "is a symbolic link (give the real path; it is not replaced)"
+    if path.exists() and not path.is_file():
+        return "is a folder" if path.is_dir() else "exists and is not a regular file"
+    anc = path.parent
+    while not anc.exists() and not anc.is_symlink() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        return f"cannot be created: {anc} is not a folder"
+    return None
+
+
+def check_output(path: str | os.PathLike[str]) -> Path:
+    """`path` as a Path if it may be written (absent, or an existing regular file)."""
+    out = Path(path)
+    why = _why_not(out)
+    if why:
+        raise OutputError(f"{out}: {why}")
+    return out
+
+
+def temp_name(target: Path, suffix: str = "") -> Path:
+    """A hidden name beside `target`, unique to this process; `suffix` keeps an extension."""
+    return target.parent / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}{TMP_MARK}{suffix}"
+
+
+def make_folder(folder: Path) -> None:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise OutputError(f"{folder}: exists and is not a folder") from None
+    except OSError as exc:
+        raise OutputError(f"{folder}: cannot create folder ({exc.strerror or exc})") from None
+
+
+def _fsync(path: Path, directory: bool = False) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY | (getattr(os, "O_DIRECTORY", 0) if directory else 0))
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some filesystems cannot fsync a folder; the rename is still atomic
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str], *, suffix: str = "") -> Iterator[Path]:
+    """Yield a temporary path beside `path`; when the block ends normally, whatever was written
+    there replaces `path` in one rename. On any error the temporary file is removed."""
+    target = check_output(path)
+    make_folder(target.parent)
+    tmp = temp_name(target, suffix)
+    try:
+        yield tmp
+        if not tmp.is_file():
+            raise OutputError(f"{target}: nothing was written")
+        _fsync(tmp)
+        os.replace(tmp, target)
+        _fsync(target.parent, directory=True)
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot write ({exc.strerror or exc})") from None
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+
+
+def write_atomic(path: str | os.PathLike[str], content: bytes | str) -> Path:
+    """Write `content` (str as UTF-8) to `path` atomically; returns the path."""
+    data = content.encode("utf-8") if isinstance(content, str) else content
+    with atomic_path(path) as tmp:
+        try:
+            with open(tmp, "xb") as fh:
+                fh.write(data)
+        except OSError as exc:
+            raise OutputError(f"{path}: cannot write ({exc.strerror or exc})") from None
+    return Path(path)
+
+
+def write_all(files: Mapping[Path, bytes]) -> list[Path]:
+    """Write several files all or none: every destination is checked and every temporary file
+    written before the first rename; any failure before that leaves the disk as it was
+    (folders created for the purpose are removed again)."""
+    targets = [check_output(p) for p in files]
+    created: list[Path] = []
+    staged: list[tuple[Path, Path]] = []
+    try:
+        for target in targets:
+            missing = []
+            folder = target.parent
+            while not folder.exists():
+                missing.append(folder)
+                folder = folder.parent
+            make_folder(target.parent)
+            created.extend(reversed(missing))
+            tmp = temp_name(target)
+            staged.append((tmp, target))
+            try:
+                with open(tmp, "xb") as fh:
+                    fh.write(files[target])
+            except OSError as exc:
+                raise OutputError(f"{target}: cannot write ({exc.strerror or exc})") from None
+            _fsync(tmp)
+    except BaseException:
+        for tmp, _ in staged:
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
+        for folder in reversed(created):
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
+    for tmp, target in staged:
+        os.replace(tmp, target)
+    for folder in {t.parent for t in targets}:
+        _fsync(folder, directory=True)
+    return targets
+
+
+def temporaries(folder: Path) -> list[Path]:
+    """Temporary files of `atomic_path` in `folder` (left behind only by a killed process)."""
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.iterdir()
+                  if p.name.startswith(".") and TMP_MARK in p.name and p.is_file())

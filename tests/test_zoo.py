@@ -1,0 +1,72 @@
+"""Registered ids (one per manoeuvre, one per preset) and the rl-zoo3 hyperparameter file."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import pytest
+
+import jsbsim_mxs
+from jsbsim_mxs.config import PRESETS, RL_ZOO3_FILE, load_preset, preset_env_id, rl_zoo3_yaml
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize("manoeuvre", list(jsbsim_mxs.MANOEUVRE_IDS))
+def test_one_id_per_manoeuvre(manoeuvre: str) -> None:
+    env = gym.make(f"jsbsim_mxs/{jsbsim_mxs.MANOEUVRE_IDS[manoeuvre]}-v0")
+    _, info = env.reset(seed=0)
+    assert info["manoeuvre"] == manoeuvre and env.spec.max_episode_steps == 1000
+    assert env.observation_space.shape == (13,)
+    env.close()
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_one_id_per_preset_with_its_env_settings(name: str) -> None:
+    kwargs = load_preset(name).env_kwargs()
+    spec = gym.spec(preset_env_id(name))
+    assert spec.kwargs == kwargs and spec.max_episode_steps == kwargs["max_steps"]
+    env = gym.make(preset_env_id(name))  # no kwargs: what rl-zoo3's evaluation env does
+    obs, _ = env.reset(seed=0)
+    n = (7 if kwargs["reduced_observation"] else 13) + len(kwargs.get("manoeuvres", ()))
+    assert obs.shape == env.observation_space.shape == (n,)
+    env.close()
+
+
+def test_rl_zoo3_file_matches_the_presets() -> None:
+    yaml = pytest.importorskip("yaml")
+    assert RL_ZOO3_FILE.read_text(encoding="utf-8") == rl_zoo3_yaml(), (
+        "stale: run python tools/rl_zoo3_yaml.py")
+    table = yaml.safe_load(RL_ZOO3_FILE.read_text(encoding="utf-8"))
+    assert sorted(table) == sorted(preset_env_id(p) for p in PRESETS)
+    for name in PRESETS:
+        cfg, entry = load_preset(name), table[preset_env_id(name)]
+        assert entry["n_timesteps"] == cfg.train["timesteps"]
+        assert entry["policy"] == "MlpPolicy"
+        for key, value in cfg.ppo.items():
+            assert entry[key] == value, (name, key)
+        layers = [cfg.policy["width"]] * cfg.policy["depth"]
+        assert f"pi={layers}" in entry["policy_kwargs"]
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None,
+                    reason="rl_zoo3 is not installed (pip install -e '.[zoo]')")
+def test_rl_zoo3_trains_and_evaluates_a_preset(tmp_path: Path) -> None:
+    # A few thousand steps with an evaluation env made from the id alone (it crashed on the
+    # observation shape when that env got the defaults).
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env",
+           preset_env_id("E"), "-n", "1024", "--gym-packages", "jsbsim_mxs",
+           "-conf", str(RL_ZOO3_FILE), "-f", str(tmp_path), "--seed", "0",
+           "--eval-freq", "512", "--eval-episodes", "1", "--n-eval-envs", "1",
+           "-params", "n_steps:256", "--log-interval", "-1"]
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    folder = tmp_path / "ppo" / "jsbsim_mxs-RunE-v0_1"
+    assert (folder / "jsbsim_mxs-RunE-v0.zip").is_file()
+    assert (folder / "evaluations.npz").is_file()  # the evaluation env ran
