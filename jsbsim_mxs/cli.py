@@ -144,7 +144,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
-MAX_STATES = 100_000
+MAX_STATES = 10_000  # about 20 ms each: a few minutes at most
 
 
 def cmd_validate(args: argparse.Namespace) -> int:

@@ -481,6 +481,9 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise RunError(f"{out}: cannot create the run folder ({exc.strerror or exc})") from None
+    note = (f" ({requested:,} asked for, rounded up: PPO trains whole rollouts of "
+            f"{rollout_steps(cfg):,} steps)" if total != requested else "")
+    print(f"training {cfg.description} for {total:,} steps{note} into {out}")
     with runs.RunLock(out):
         meta: dict[str, Any] = {
             "format": runs.FORMAT, "format_version": runs.FORMAT_VERSION,

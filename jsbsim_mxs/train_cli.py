@@ -40,9 +40,8 @@ def _parse_set(items: list[str]) -> dict[str, Any]:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from . import runs
     from .config import describe_changes, load_config, load_preset, load_waypoints
-    from .train import resume_run, rollout_steps, train, whole_rollouts
+    from .train import resume_run, train
 
     if args.resume:
         fixed = [opt for opt in (*OVERRIDES, "out", "waypoints")
@@ -69,13 +68,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                                  source="command line")
     label = args.preset or ("run" if args.config else "E")
     out = Path(args.out) if args.out else Path("runs") / time.strftime(f"{label}-%Y%m%d-%H%M%S")
-    runs.check_new_folder(out)
-    requested = int(cfg.train["timesteps"])
-    total = whole_rollouts(requested, cfg)
-    note = (f" ({requested:,} asked for, rounded up: PPO trains whole rollouts of "
-            f"{rollout_steps(cfg):,} steps)" if total != requested else "")
-    print(f"training {cfg.description} for {total:,} steps{note} into {out}")
-    train(cfg, out, progress=not args.no_progress, argv=args.argv)
+    train(cfg, out, progress=not args.no_progress, argv=args.argv)  # says what it trains
     _evaluate_after(out, args)
     print(f"finished {out}: model.zip, best_model.zip, config.toml, metadata.json, eval/")
     return 0
