@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -35,15 +36,15 @@ def _number(option: str, value: float, lo: float, hi: float, unit: str = "") -> 
 
 def cmd_generate(args: argparse.Namespace) -> int:
     from . import xml
-    from .files import write_all
+    from .files import make_folder, write_all
     from .paths import jsbsim_root
 
     fits = load_fits(args.fits)
     root = Path(args.root) if args.root else jsbsim_root()
     if root.exists() and not root.is_dir():
         raise UsageError(f"--root {root}: is not a folder")
-    files = xml.generated_files(fits, root)  # everything is built before anything is written
     if args.check:
+        files = xml.generated_files(fits, root)
         stale = [p for p, c in files.items() if not p.is_file() or p.read_bytes() != c]
         for p in stale:
             print(f"stale: {p} (run `jsbsim-mxs generate` to regenerate)", file=sys.stderr)
@@ -51,8 +52,19 @@ def cmd_generate(args: argparse.Namespace) -> int:
             return 1
         print(f"up to date: {len(files)} files match {fits.path.name} ({fits.sha256[:12]})")
         return 0
-    changed = {p: c for p, c in files.items() if not (p.is_file() and p.read_bytes() == c)}
-    write_all(changed)  # every destination checked and staged first: all files or none
+    # A root that cannot be created fails now, not after the build; if anything fails later,
+    # the folder made here goes again.
+    made = [f for f in (root, *root.parents) if not f.exists()]
+    make_folder(root)
+    try:
+        files = xml.generated_files(fits, root)  # everything is built before anything is written
+        changed = {p: c for p, c in files.items() if not (p.is_file() and p.read_bytes() == c)}
+        write_all(changed)  # every destination checked and staged first: all files or none
+    except BaseException:
+        for folder in made:  # innermost first
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
     for path, content in files.items():
         if path in changed:
             print(f"wrote     {path} ({len(content):,} bytes)")

@@ -446,7 +446,7 @@ def rl_zoo3_yaml() -> str:
         "#   python -m rl_zoo3.train --algo ppo --env jsbsim_mxs/RunE-v0 \\",
         "#       --gym-packages jsbsim_mxs -conf jsbsim_mxs/presets/rl_zoo3_ppo.yml",
     ]
-    for name in PRESETS:
+    for name in PUBLISHED_PRESETS:
         cfg = load_preset(name)
         layers = [cfg.policy["width"]] * cfg.policy["depth"]
         activation = {"tanh": "nn.Tanh", "relu": "nn.ReLU"}[cfg.policy["activation"]]

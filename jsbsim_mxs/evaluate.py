@@ -146,6 +146,10 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
                               "start_noise": {k: cfg.env[k] for k in (
                                   "airspeed_noise", "alpha_noise", "gamma_noise")},
                               "manoeuvres": {}}
+    if not deterministic:  # sampled actions come from torch's generator: same seed, same run
+        import torch
+
+        torch.manual_seed(seed)
     firsts = []
     for manoeuvre in names:
         summaries = []

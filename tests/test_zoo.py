@@ -12,7 +12,14 @@ import gymnasium as gym
 import pytest
 
 import jsbsim_mxs
-from jsbsim_mxs.config import PRESETS, RL_ZOO3_FILE, load_preset, preset_env_id, rl_zoo3_yaml
+from jsbsim_mxs.config import (
+    PRESETS,
+    PUBLISHED_PRESETS,
+    RL_ZOO3_FILE,
+    load_preset,
+    preset_env_id,
+    rl_zoo3_yaml,
+)
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -33,7 +40,8 @@ def test_one_id_per_preset_with_its_env_settings(name: str) -> None:
     assert spec.kwargs == kwargs and spec.max_episode_steps == kwargs["max_steps"]
     env = gym.make(preset_env_id(name))  # no kwargs: what rl-zoo3's evaluation env does
     obs, _ = env.reset(seed=0)
-    n = (7 if kwargs["reduced_observation"] else 13) + len(kwargs.get("manoeuvres", ()))
+    n = ((7 if kwargs["reduced_observation"] else 13) + len(kwargs.get("manoeuvres", ()))
+         + (2 if kwargs.get("air_data") else 0))
     assert obs.shape == env.observation_space.shape == (n,)
     env.close()
 
@@ -43,8 +51,8 @@ def test_rl_zoo3_file_matches_the_presets() -> None:
     assert RL_ZOO3_FILE.read_text(encoding="utf-8") == rl_zoo3_yaml(), (
         "stale: run python tools/rl_zoo3_yaml.py")
     table = yaml.safe_load(RL_ZOO3_FILE.read_text(encoding="utf-8"))
-    assert sorted(table) == sorted(preset_env_id(p) for p in PRESETS)
-    for name in PRESETS:
+    assert sorted(table) == sorted(preset_env_id(p) for p in PUBLISHED_PRESETS)
+    for name in PUBLISHED_PRESETS:
         cfg, entry = load_preset(name), table[preset_env_id(name)]
         assert entry["n_timesteps"] == cfg.train["timesteps"]
         assert entry["policy"] == "MlpPolicy"

@@ -38,7 +38,9 @@ def main() -> int:
                 print(f"skip {folder}: done", flush=True)
                 continue
             cmd = [sys.executable, "-m", "jsbsim_mxs.cli", "train", "--no-progress"]
-            if (folder / "checkpoints").is_dir() and any((folder / "checkpoints").iterdir()):
+            if (folder / "model.zip").is_file():  # trained, its evaluation missing
+                cmd = [sys.executable, "-m", "jsbsim_mxs.cli", "evaluate", str(folder)]
+            elif (folder / "checkpoints").is_dir() and any((folder / "checkpoints").iterdir()):
                 cmd += ["--resume", str(folder)]
             else:
                 cmd += ["--preset", run, "--seed", str(seed), "--out", str(folder)]
