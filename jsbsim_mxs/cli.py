@@ -18,6 +18,8 @@ EPILOG = """examples:
   jsbsim-mxs validate                  JSBSim against the reference equations
   jsbsim-mxs bench --json              simulator and environment speed
   jsbsim-mxs train --preset E          train the paper's climb agent (run E)
+  jsbsim-mxs train --resume runs/NAME  continue after Ctrl-C, a crash or kill -9
+  jsbsim-mxs status runs/NAME          status, steps saved, wall time, best model
   jsbsim-mxs evaluate runs/NAME        fly it again, write CSV, summary and figures
   jsbsim-mxs link runs/G --sequence descent,hover
 """
