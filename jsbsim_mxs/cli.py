@@ -21,6 +21,8 @@ EPILOG = """examples:
   jsbsim-mxs train --preset E          train the paper's climb agent (run E)
   jsbsim-mxs evaluate runs/NAME        fly it again, write CSV, summary and figures
   jsbsim-mxs link runs/G --sequence descent,hover
+  jsbsim-mxs export runs/NAME --out exported/NAME   ONNX, numpy and C controller
+  jsbsim-mxs evaluate runs/NAME --policy exported/NAME   fly the export, no torch
 """
 
 
@@ -146,6 +148,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from .export import export_run, parse_formats
+
+    formats = parse_formats(args.format)  # checked before the (slow) model load
+    out = Path(args.out)
+    files = export_run(Path(args.run), out, formats)
+    print(f"wrote {out}: " + ", ".join(f"{name} ({sha[:12]})" for name, sha in files.items()))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="jsbsim-mxs", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
@@ -200,6 +212,19 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--seconds", type=float, default=3.0, help="time per measurement (3)")
     b.set_defaults(func=cmd_bench)
 
+    x = sub.add_parser("export", help="export a run's controller: ONNX, numpy, C",
+                       description="Write the trained run's deterministic actor as policy.onnx, "
+                                   "policy.npz and C99 (mxs_policy.h/.c, with the on-board "
+                                   "elevator loop), and policy.json describing the observation, "
+                                   "action, control period, network and provenance. Fly it "
+                                   "with `jsbsim-mxs evaluate RUN --policy DIR` or "
+                                   "jsbsim_mxs.policy.load_policy.")
+    x.add_argument("run")
+    x.add_argument("--out", required=True, help="output folder (must not exist or be empty)")
+    x.add_argument("--format", default="onnx,npz,c",
+                   help="comma-separated subset of onnx,npz,c (default all; policy.json always)")
+    x.set_defaults(func=cmd_export)
+
     from .train_cli import add_training_commands
 
     add_training_commands(sub)
@@ -209,6 +234,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from .config import ConfigError
+    from .export import ExportError
+    from .policy import PolicyError
     from .replay import ReplayError
     from .sim import SimulationError
     from .train import RunError
@@ -217,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
 
     expected: tuple[type[BaseException], ...] = (
         FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError,
-        ConfigError, RunError)
+        ConfigError, RunError, ExportError, PolicyError)
     try:
         return int(args.func(args) or 0)
     except expected as exc:

@@ -34,7 +34,8 @@ def _make_env(run: Path, model: Any, **overrides: Any):
     kwargs = {**load_run_config(run).env_kwargs(), **overrides}
     env = MXSEnv(**kwargs)
     if model.observation_space.shape != env.observation_space.shape:
-        raise RunError(f"{run / 'model.zip'}: observation has {model.observation_space.shape} "
+        where = model.folder / "policy.json" if hasattr(model, "spec") else run / "model.zip"
+        raise RunError(f"{where}: observation has {model.observation_space.shape} "
                        f"elements but {run / 'config.toml'} makes {env.observation_space.shape}: "
                        "model and config do not belong together")
     return env
@@ -93,22 +94,38 @@ def _figures(cols: dict[str, list], folder: Path, stem: str, title: str,
     return [side.name, traces.name]
 
 
+def _load_exported(folder: Path, backend: str) -> Any:
+    """An exported controller (jsbsim-mxs export) in place of the SB3 model: no torch."""
+    from .policy import load_policy
+
+    return load_policy(folder, backend)
+
+
 def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
                  airspeed_noise: float | None = None, gamma_noise: float | None = None,
-                 seed: int = 0) -> dict[str, Any]:
-    """Write eval/output*.csv, eval/summary.json and figures; return the summary."""
+                 seed: int = 0, policy: Path | None = None,
+                 backend: str = "numpy") -> dict[str, Any]:
+    """Write eval/output*.csv, eval/summary.json and figures; return the summary.
+
+    With `policy` (an exported folder), fly that instead of model.zip and write into
+    eval_policy/ so the SB3 model's eval/ stays beside it for comparison.
+    """
     from . import trajectory
 
     run = Path(run)
-    model = load_model(run)
+    if policy is not None and not deterministic:
+        raise RunError(f"{policy}: an exported policy is deterministic; drop --stochastic")
+    model = load_model(run) if policy is None else _load_exported(Path(policy), backend)
     overrides = {k: v for k, v in (("airspeed_noise", airspeed_noise),
                                    ("gamma_noise", gamma_noise)) if v is not None}
     env = _make_env(run, model, **overrides)
-    out = run / "eval"
+    out = run / ("eval" if policy is None else "eval_policy")
     out.mkdir(exist_ok=True)
     cfg = load_run_config(run)
     result: dict[str, Any] = {"deterministic": deterministic, "episodes": episodes,
                               "manoeuvres": {}}
+    if policy is not None:
+        result["policy"] = {"folder": str(Path(policy).resolve()), "backend": backend}
     for m_index, manoeuvre in enumerate(env.manoeuvre_names):
         summaries = []
         for ep in range(episodes):

@@ -71,13 +71,15 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     result = evaluate_run(Path(args.run), episodes=args.episodes,
                           deterministic=not args.stochastic,
                           airspeed_noise=args.noise[0] if args.noise else None,
-                          gamma_noise=args.noise[1] if args.noise else None, seed=args.seed)
+                          gamma_noise=args.noise[1] if args.noise else None, seed=args.seed,
+                          policy=Path(args.policy) if args.policy else None,
+                          backend=args.backend)
     for name, r in result["manoeuvres"].items():
         first = r["first_episode"]
         print(f"{name}: terminal reward {r['terminal_reward_mean']:.3f} ± "
               f"{r['terminal_reward_std']:.3f} over {args.episodes} episode(s); first episode "
               f"ended by {first['end_reason']} after {first['steps']} steps")
-    print(f"wrote {Path(args.run) / 'eval'}")
+    print(f"wrote {Path(args.run) / ('eval_policy' if args.policy else 'eval')}")
     return 0
 
 
@@ -147,6 +149,11 @@ def add_training_commands(sub: Any) -> None:
     e.add_argument("--noise", type=float, nargs=2, metavar=("AIRSPEED", "GAMMA"),
                    help="start noise half-ranges (m/s, rad)")
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--policy", metavar="DIR",
+                   help="fly an exported controller (jsbsim-mxs export) instead of model.zip, "
+                        "without torch; writes RUN/eval_policy/")
+    e.add_argument("--backend", choices=["numpy", "onnxruntime", "c"], default="numpy",
+                   help="runtime for --policy (default numpy)")
     e.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("plot", help="redraw a run's figures from its eval CSVs")
