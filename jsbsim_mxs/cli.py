@@ -153,6 +153,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     formats = parse_formats(args.format)  # checked before the (slow) model load
     out = Path(args.out)
+    print(f"exporting {args.run} as {', '.join(formats)} + policy.json (checked against SB3)")
     files = export_run(Path(args.run), out, formats)
     print(f"wrote {out}: " + ", ".join(f"{name} ({sha[:12]})" for name, sha in files.items()))
     return 0

@@ -714,9 +714,10 @@ def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS) -> dict
     if "onnx" in formats:
         try:
             import onnx  # noqa: F401
-        except ImportError:
-            raise ExportError("ONNX export needs the onnx package: pip install "
-                              "'jsbsim-mxs[export]' (or leave onnx out of --format)") from None
+            import onnxscript  # noqa: F401 - torch's default ONNX exporter needs it
+        except ImportError as exc:
+            raise ExportError(f"ONNX export needs {exc.name}: pip install 'jsbsim-mxs[export]' "
+                              "(or leave onnx out of --format)") from None
     if not run.is_dir():
         raise ExportError(f"{run}: no such run folder")
     try:

@@ -16,6 +16,7 @@ import textwrap
 from pathlib import Path
 
 import numpy as np
+import onnx
 import pytest
 
 from jsbsim_mxs import trajectory
@@ -28,8 +29,6 @@ from jsbsim_mxs.train import load_run_config
 
 BACKENDS = ("numpy", "onnxruntime", "c")
 CC_FLAGS = ["-O2", "-std=c99", "-shared", "-fPIC", "-Wall", "-Wextra", "-pedantic", "-Werror"]
-onnx = pytest.importorskip("onnx")
-pytest.importorskip("onnxruntime")
 
 
 @pytest.fixture(scope="module")

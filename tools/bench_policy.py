@@ -1,0 +1,198 @@
+"""Cost of one controller action, on one observation (the on-board case), per exported form.
+
+For the published network (2x64, run E's 7-state) and runs F/G's (3x64, 7-state + one-hot),
+exports a PPO policy of that shape (untrained, unless --run gives a trained run: the cost does
+not depend on the weights) and times, per call on a single observation:
+SB3 `predict` (torch, one thread), the numpy runtime, onnxruntime (one thread), the C code
+through ctypes, and the C code in a native loop (`cc -O2`, no Python: the on-board cost), both
+`mxs_policy_act` and the whole `mxs_controller_step`. Prints a table (or --json) with the
+median of --repeats timings of --calls calls each, the weights' bytes and the compiled object's
+size, and the load average before and after (other work on the machine slows every number).
+
+    python tools/bench_policy.py [--calls 5000] [--repeats 7] [--run E=runs/E --run G=runs/G]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+NETWORKS = {"E": "2x64 (published, run E)", "G": "3x64 (runs F/G)"}
+
+HARNESS = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "mxs_policy.h"
+
+static double now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+int main(int argc, char **argv)
+{
+    long calls = argc > 1 ? atol(argv[1]) : 100000;
+    float obs[MXS_POLICY_N_OBS] = {0}, action[MXS_POLICY_N_ACT];
+    volatile float sink = 0.0f;
+    mxs_controller c;
+    double t0 = now();
+    for (long i = 0; i < calls; ++i) {
+        obs[i % MXS_POLICY_N_OBS] = (float)(i % 97) * 0.1f;  /* a new observation each call */
+        mxs_policy_act(obs, action);
+        sink += action[0];
+    }
+    double t1 = now();
+    mxs_controller_reset(&c, 0.0);
+    for (long i = 0; i < calls; ++i) {
+        obs[i % MXS_POLICY_N_OBS] = (float)(i % 89) * 0.1f;
+        mxs_controller_step(&c, obs);
+    }
+    double t2 = now();
+    sink += (float)c.elevator;
+    printf("%.6f %.6f\n", 1e6 * (t1 - t0) / calls, 1e6 * (t2 - t1) / calls);
+    return sink == 12345.0f;
+}
+"""
+
+
+def _untrained_run(preset: str, folder: Path) -> Path:
+    """A run folder holding an untrained PPO of the preset's shape."""
+    from stable_baselines3 import PPO
+
+    from jsbsim_mxs.config import load_preset
+    from jsbsim_mxs.env import MXSEnv
+    from jsbsim_mxs.fits import load_fits
+
+    cfg = load_preset(preset)
+    run = folder / preset
+    run.mkdir()
+    (run / "config.toml").write_text(cfg.to_toml())
+    (run / "metadata.json").write_text(json.dumps({
+        "seed": 0, "timesteps_done": 0, "fits_sha256": load_fits().sha256, "git_commit": None,
+        "note": "untrained, made by tools/bench_policy.py"}))
+    PPO("MlpPolicy", MXSEnv(**cfg.env_kwargs()), seed=0, device="cpu",
+        **cfg.ppo_kwargs()).save(run / "model.zip")
+    return run
+
+
+def _time(fn, observations: np.ndarray, calls: int, repeats: int) -> float:
+    """Median µs per call of fn(obs) over `repeats` rounds of `calls` single observations."""
+    n = len(observations)
+    for i in range(min(calls, 200)):  # warm up
+        fn(observations[i % n])
+    rounds = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for i in range(calls):
+            fn(observations[i % n])
+        rounds.append((time.perf_counter() - t0) / calls * 1e6)
+    return statistics.median(rounds)
+
+
+def _native(folder: Path, tmp: Path, calls: int, repeats: int) -> tuple[float, float, int]:
+    (tmp / "harness.c").write_text(HARNESS)
+    exe = tmp / f"harness_{folder.name}"
+    subprocess.run(["cc", "-O2", "-std=c99", "-I", str(folder), "-o", str(exe),
+                    str(tmp / "harness.c"), str(folder / "mxs_policy.c"), "-lm"], check=True)
+    obj = tmp / f"mxs_policy_{folder.name}.o"
+    subprocess.run(["cc", "-O2", "-std=c99", "-c", "-o", str(obj), str(folder / "mxs_policy.c")],
+                   check=True)
+    # size(1) Berkeley format: text data bss dec hex filename
+    text, data, *_ = subprocess.run(["size", str(obj)], check=True, capture_output=True,
+                                    text=True).stdout.splitlines()[1].split()
+    act, step = [], []
+    for _ in range(repeats):
+        a, s = subprocess.run([str(exe), str(calls * 20)], check=True, capture_output=True,
+                              text=True).stdout.split()
+        act.append(float(a))
+        step.append(float(s))
+    return statistics.median(act), statistics.median(step), int(text) + int(data)
+
+
+def bench(runs: dict[str, Path | None], calls: int, repeats: int) -> dict:
+    import torch
+
+    from jsbsim_mxs.evaluate import load_model
+    from jsbsim_mxs.export import export_run, observation_layout, random_observations
+    from jsbsim_mxs.policy import load_policy
+    from jsbsim_mxs.train import load_run_config
+
+    torch.set_num_threads(1)
+    result: dict = {"load_average_before": os.getloadavg(), "cpu": platform.processor() or
+                    platform.machine(), "calls": calls, "repeats": repeats, "networks": {}}
+    with tempfile.TemporaryDirectory(prefix="bench_policy_") as name:
+        tmp = Path(name)
+        for key, given in runs.items():
+            run = given or _untrained_run(key, tmp)
+            folder = tmp / f"export_{key}"
+            export_run(run, folder)
+            spec = json.loads((folder / "policy.json").read_text())
+            obs = random_observations(observation_layout(load_run_config(run).env_kwargs()),
+                                      1000, seed=0)
+            model = load_model(run)
+            forms = {"sb3_predict": lambda o, m=model: m.predict(o, deterministic=True)}
+            for backend in ("numpy", "onnxruntime", "c"):
+                forms[f"{backend}" if backend != "c" else "c_ctypes"] = load_policy(
+                    folder, backend).act
+            row = {form: round(_time(fn, obs, calls, repeats), 2) for form, fn in forms.items()}
+            act, step, code = _native(folder, tmp, calls, repeats)
+            row.update(c_native=round(act, 3), c_native_controller_step=round(step, 3),
+                       weights_bytes=spec["network"]["weights_bytes"],
+                       object_bytes=code, layers=spec["network"]["layers"],
+                       trained=given is not None, label=NETWORKS[key])
+            result["networks"][key] = row
+    result["load_average_after"] = os.getloadavg()
+    return result
+
+
+def _table(result: dict) -> str:
+    cols = [("sb3_predict", "SB3 predict"), ("numpy", "numpy"), ("onnxruntime", "onnxruntime"),
+            ("c_ctypes", "C via ctypes"), ("c_native", "C native"),
+            ("c_native_controller_step", "C controller step")]
+    lines = ["µs per action, one observation (median of "
+             f"{result['repeats']} rounds); the control period is 10,000 µs",
+             f"{'network':26}" + "".join(f"{t:>{max(len(t) + 2, 9)}}" for _, t in cols)
+             + f"{'weights B':>11}{'object B':>10}"]
+    for row in result["networks"].values():
+        lines.append(f"{row['label']:26}"
+                     + "".join(f"{row[k]:>{max(len(t) + 2, 9)}}" for k, t in cols)
+                     + f"{row['weights_bytes']:>11}{row['object_bytes']:>10}")
+    before = ", ".join(f"{v:.2f}" for v in result["load_average_before"])
+    after = ", ".join(f"{v:.2f}" for v in result["load_average_after"])
+    lines.append(f"load average before {before}; after {after}")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--calls", type=int, default=5000, help="calls per timing round (5000)")
+    ap.add_argument("--repeats", type=int, default=7, help="timing rounds; the median (7)")
+    ap.add_argument("--run", action="append", default=[], metavar="E=RUN",
+                    help="time a trained run instead of an untrained network (E or G)")
+    ap.add_argument("--json", action="store_true", help="print JSON")
+    args = ap.parse_args()
+    runs: dict[str, Path | None] = dict.fromkeys(NETWORKS)
+    for item in args.run:
+        key, _, path = item.partition("=")
+        if key not in NETWORKS or not path:
+            ap.error(f"--run takes E=RUN or G=RUN, got {item!r}")
+        runs[key] = Path(path)
+    result = bench(runs, args.calls, args.repeats)
+    print(json.dumps(result, indent=2) if args.json else _table(result))
+
+
+if __name__ == "__main__":
+    main()
