@@ -220,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "action, control period, network and provenance. Fly it "
                                    "with `jsbsim-mxs evaluate RUN --policy DIR` or "
                                    "jsbsim_mxs.policy.load_policy.")
-    x.add_argument("run")
+    x.add_argument("run", help="a trained run folder (runs/NAME)")
     x.add_argument("--out", required=True, help="output folder (must not exist or be empty)")
     x.add_argument("--format", default="onnx,npz,c",
                    help="comma-separated subset of onnx,npz,c (default all; policy.json always)")

@@ -289,9 +289,12 @@ def observation_layout(env_kwargs: dict[str, Any]) -> list[dict[str, Any]]:
     return [{"index": i, **e} for i, e in enumerate(entries)]
 
 
-def _check_layout(env: Any, layout: list[dict[str, Any]], obs: np.ndarray,
-                  info: dict[str, Any]) -> None:
-    """The layout must name what the env really observes: compare at a reset."""
+def _check_layout(env: Any, layout: list[dict[str, Any]]) -> None:
+    """The layout must name what the env really observes: compare after a short flight, when
+    position, velocities, attitude and pitch rate all differ."""
+    env.reset(seed=0)
+    for _ in range(20):
+        obs, _, _, _, info = env.step(np.array([0.5, 0.8]))
     state = dict(zip((e[0] for e in STATE_ENTRIES), env.sim.state(), strict=True))
     values = {**state, "airspeed": info["airspeed"], "alpha": info["alpha"]}
     values.update({f"is_{m}": float(m == info["manoeuvre"]) for m in env.manoeuvre_names})
@@ -728,9 +731,9 @@ def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS) -> dict
     actor = load_actor(run)
     env_kwargs = cfg.env_kwargs()
     env = MXSEnv(**env_kwargs)
-    obs0, info = env.reset(seed=0)
     layout = observation_layout(env_kwargs)
-    _check_layout(env, layout, obs0, info)
+    _check_layout(env, layout)
+    obs0, info = env.reset(seed=0)
     if layout and len(layout) != actor.sizes[0]:
         raise ExportError(f"{run / 'model.zip'}: takes {actor.sizes[0]} observations but "
                           f"{run / 'config.toml'} makes {len(layout)}")

@@ -23,7 +23,14 @@ from jsbsim_mxs import trajectory
 from jsbsim_mxs.cli import main
 from jsbsim_mxs.env import MAX_ELEVATOR, MAX_RATE, MXSEnv
 from jsbsim_mxs.evaluate import fly_episode, load_model
-from jsbsim_mxs.export import Actor, c_sources, observation_layout, random_observations
+from jsbsim_mxs.export import (
+    Actor,
+    ExportError,
+    _check_layout,
+    c_sources,
+    observation_layout,
+    random_observations,
+)
 from jsbsim_mxs.policy import Controller, CPolicy, load_policy
 from jsbsim_mxs.train import load_run_config
 
@@ -119,6 +126,18 @@ def test_export_writes_every_file(runs: dict[str, Path], exported: dict[str, Pat
         onnx.checker.check_model(model, full_check=True)
         dims = model.graph.input[0].type.tensor_type.shape.dim
         assert dims[0].dim_param and dims[1].dim_value == layers[0]  # any batch size
+
+
+def test_observation_layout_is_checked_against_the_env(runs: dict[str, Path]) -> None:
+    for preset in ("E", "G"):
+        kwargs = load_run_config(runs[preset]).env_kwargs()
+        env, layout = MXSEnv(**kwargs), observation_layout(kwargs)
+        _check_layout(env, layout)
+        for i, j in ((0, 1), (2, 3), (4, 5), (len(layout) - 2, len(layout) - 1)):
+            swapped = [dict(e) for e in layout]
+            swapped[i]["name"], swapped[j]["name"] = layout[j]["name"], layout[i]["name"]
+            with pytest.raises(ExportError, match="observation element"):
+                _check_layout(env, swapped)
 
 
 def test_export_is_byte_stable(runs: dict[str, Path], exported: dict[str, Path],
