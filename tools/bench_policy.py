@@ -6,10 +6,11 @@ not depend on the weights) and times, per call on a single observation:
 SB3 `predict` (torch, one thread), the numpy runtime, onnxruntime (one thread), the C code
 through ctypes, and the C code in a native loop (`cc -O2`, no Python: the on-board cost), both
 `mxs_policy_act` and the whole `mxs_controller_step`. Prints a table (or --json) with the
-median of --repeats timings of --calls calls each, the weights' bytes and the compiled object's
-size, and the load average before and after (other work on the machine slows every number).
+minimum and the median of --repeats rounds of --calls calls each (the minimum is the cost with
+the least interference from other work), the weights' bytes and the compiled object's size,
+and the load average before and after.
 
-    python tools/bench_policy.py [--calls 5000] [--repeats 7] [--run E=runs/E --run G=runs/G]
+    python tools/bench_policy.py [--calls 1000] [--repeats 30] [--run E=runs/E --run G=runs/G]
 """
 
 from __future__ import annotations
@@ -42,28 +43,32 @@ static double now(void)
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
+/* Rounds of `calls` calls; prints the microseconds per call of each round, network alone and
+ * the whole controller step, one round per line. */
 int main(int argc, char **argv)
 {
-    long calls = argc > 1 ? atol(argv[1]) : 100000;
+    long calls = argc > 1 ? atol(argv[1]) : 20000;
+    int rounds = argc > 2 ? atoi(argv[2]) : 15;
     float obs[MXS_POLICY_N_OBS] = {0}, action[MXS_POLICY_N_ACT];
     volatile float sink = 0.0f;
     mxs_controller c;
-    double t0 = now();
-    for (long i = 0; i < calls; ++i) {
-        obs[i % MXS_POLICY_N_OBS] = (float)(i % 97) * 0.1f;  /* a new observation each call */
-        mxs_policy_act(obs, action);
-        sink += action[0];
-    }
-    double t1 = now();
     mxs_controller_reset(&c, 0.0);
-    for (long i = 0; i < calls; ++i) {
-        obs[i % MXS_POLICY_N_OBS] = (float)(i % 89) * 0.1f;
-        mxs_controller_step(&c, obs);
+    for (int r = 0; r < rounds; ++r) {
+        double t0 = now();
+        for (long i = 0; i < calls; ++i) {
+            obs[i % MXS_POLICY_N_OBS] = (float)(i % 97) * 0.1f;  /* a new observation */
+            mxs_policy_act(obs, action);
+            sink += action[0];
+        }
+        double t1 = now();
+        for (long i = 0; i < calls; ++i) {
+            obs[i % MXS_POLICY_N_OBS] = (float)(i % 89) * 0.1f;
+            mxs_controller_step(&c, obs);
+        }
+        double t2 = now();
+        printf("%.6f %.6f\n", 1e6 * (t1 - t0) / calls, 1e6 * (t2 - t1) / calls);
     }
-    double t2 = now();
-    sink += (float)c.elevator;
-    printf("%.6f %.6f\n", 1e6 * (t1 - t0) / calls, 1e6 * (t2 - t1) / calls);
-    return sink == 12345.0f;
+    return sink + (float)c.elevator == 12345.0f;
 }
 """
 
@@ -88,8 +93,9 @@ def _untrained_run(preset: str, folder: Path) -> Path:
     return run
 
 
-def _time(fn, observations: np.ndarray, calls: int, repeats: int) -> float:
-    """Median µs per call of fn(obs) over `repeats` rounds of `calls` single observations."""
+def _time(fn, observations: np.ndarray, calls: int, repeats: int) -> tuple[float, float]:
+    """(min, median) µs per call of fn(obs) over `repeats` rounds of `calls` single
+    observations. The minimum is the cost with the least interference from other work."""
     n = len(observations)
     for i in range(min(calls, 200)):  # warm up
         fn(observations[i % n])
@@ -99,10 +105,10 @@ def _time(fn, observations: np.ndarray, calls: int, repeats: int) -> float:
         for i in range(calls):
             fn(observations[i % n])
         rounds.append((time.perf_counter() - t0) / calls * 1e6)
-    return statistics.median(rounds)
+    return min(rounds), statistics.median(rounds)
 
 
-def _native(folder: Path, tmp: Path, calls: int, repeats: int) -> tuple[float, float, int]:
+def _native(folder: Path, tmp: Path, calls: int, repeats: int):
     (tmp / "harness.c").write_text(HARNESS)
     exe = tmp / f"harness_{folder.name}"
     subprocess.run(["cc", "-O2", "-std=c99", "-I", str(folder), "-o", str(exe),
@@ -113,13 +119,11 @@ def _native(folder: Path, tmp: Path, calls: int, repeats: int) -> tuple[float, f
     # size(1) Berkeley format: text data bss dec hex filename
     text, data, *_ = subprocess.run(["size", str(obj)], check=True, capture_output=True,
                                     text=True).stdout.splitlines()[1].split()
-    act, step = [], []
-    for _ in range(repeats):
-        a, s = subprocess.run([str(exe), str(calls * 20)], check=True, capture_output=True,
-                              text=True).stdout.split()
-        act.append(float(a))
-        step.append(float(s))
-    return statistics.median(act), statistics.median(step), int(text) + int(data)
+    lines = subprocess.run([str(exe), str(calls * 4), str(repeats)], check=True,
+                           capture_output=True, text=True).stdout.split("\n")
+    act, step = zip(*(map(float, line.split()) for line in lines if line.strip()), strict=True)
+    return ((min(act), statistics.median(act)), (min(step), statistics.median(step)),
+            int(text) + int(data))
 
 
 def bench(runs: dict[str, Path | None], calls: int, repeats: int) -> dict:
@@ -147,9 +151,11 @@ def bench(runs: dict[str, Path | None], calls: int, repeats: int) -> dict:
             for backend in ("numpy", "onnxruntime", "c"):
                 forms[f"{backend}" if backend != "c" else "c_ctypes"] = load_policy(
                     folder, backend).act
-            row = {form: round(_time(fn, obs, calls, repeats), 2) for form, fn in forms.items()}
+            row = {form: [round(v, 2) for v in _time(fn, obs, calls, repeats)]
+                   for form, fn in forms.items()}
             act, step, code = _native(folder, tmp, calls, repeats)
-            row.update(c_native=round(act, 3), c_native_controller_step=round(step, 3),
+            row.update(c_native=[round(v, 3) for v in act],
+                       c_native_controller_step=[round(v, 3) for v in step],
                        weights_bytes=spec["network"]["weights_bytes"],
                        object_bytes=code, layers=spec["network"]["layers"],
                        trained=given is not None, label=NETWORKS[key])
@@ -162,24 +168,27 @@ def _table(result: dict) -> str:
     cols = [("sb3_predict", "SB3 predict"), ("numpy", "numpy"), ("onnxruntime", "onnxruntime"),
             ("c_ctypes", "C via ctypes"), ("c_native", "C native"),
             ("c_native_controller_step", "C controller step")]
-    lines = ["µs per action, one observation (median of "
-             f"{result['repeats']} rounds); the control period is 10,000 µs",
-             f"{'network':26}" + "".join(f"{t:>{max(len(t) + 2, 9)}}" for _, t in cols)
+    width = [max(len(t) + 2, 19) for _, t in cols]
+    lines = [f"µs per action on one observation, min / median of {result['repeats']} rounds; "
+             "the control period is 10,000 µs",
+             f"{'network':26}" + "".join(f"{t:>{w}}" for (_, t), w in zip(cols, width,
+                                                                          strict=True))
              + f"{'weights B':>11}{'object B':>10}"]
     for row in result["networks"].values():
-        lines.append(f"{row['label']:26}"
-                     + "".join(f"{row[k]:>{max(len(t) + 2, 9)}}" for k, t in cols)
+        cells = [f"{row[k][0]:g} / {row[k][1]:g}" for k, _ in cols]
+        lines.append(f"{row['label']:26}" + "".join(f"{c:>{w}}" for c, w in zip(cells, width,
+                                                                                  strict=True))
                      + f"{row['weights_bytes']:>11}{row['object_bytes']:>10}")
     before = ", ".join(f"{v:.2f}" for v in result["load_average_before"])
     after = ", ".join(f"{v:.2f}" for v in result["load_average_after"])
-    lines.append(f"load average before {before}; after {after}")
+    lines.append(f"load average (1, 5, 15 min) before {before}; after {after}")
     return "\n".join(lines)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--calls", type=int, default=5000, help="calls per timing round (5000)")
-    ap.add_argument("--repeats", type=int, default=7, help="timing rounds; the median (7)")
+    ap.add_argument("--calls", type=int, default=1000, help="calls per timing round (1000)")
+    ap.add_argument("--repeats", type=int, default=30, help="timing rounds (30)")
     ap.add_argument("--run", action="append", default=[], metavar="E=RUN",
                     help="time a trained run instead of an untrained network (E or G)")
     ap.add_argument("--json", action="store_true", help="print JSON")
