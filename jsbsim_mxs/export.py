@@ -280,9 +280,10 @@ def observation_layout(env_kwargs: dict[str, Any]) -> list[dict[str, Any]]:
         entries = [entries[i] for i in REDUCED]
     if env_kwargs.get("air_data"):
         entries += [{"name": "airspeed", "unit": "m/s", "frame": "air-relative",
-                     "description": "true airspeed"},
+                     "description": "true airspeed (what a pitot measures)"},
                     {"name": "alpha", "unit": "rad", "frame": "air-relative",
-                     "description": "angle of attack"}]
+                     "description": "angle of attack, atan2(w_air, u_air) (what a vane "
+                                    "measures)"}]
     for m in env_kwargs.get("manoeuvres") or ():
         entries.append({"name": f"is_{m}", "unit": "1", "frame": "one-hot",
                         "description": f"1.0 when the demanded manoeuvre is {m}, else 0.0"})
@@ -290,19 +291,23 @@ def observation_layout(env_kwargs: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 def _check_layout(env: Any, layout: list[dict[str, Any]]) -> None:
-    """The layout must name what the env really observes: compare after a short flight, when
-    position, velocities, attitude and pitch rate all differ."""
+    """The layout must name what the env really observes: its `observation_names`, and the
+    values after a short flight, when position, velocities, attitude and pitch rate all differ."""
+    names = tuple(e["name"] for e in layout)
+    if names != tuple(env.observation_names):
+        raise ExportError(f"the env observes {', '.join(env.observation_names)}; the exporter "
+                          f"knows {', '.join(names)}: update jsbsim_mxs.export.observation_layout")
     env.reset(seed=0)
     for _ in range(20):
         obs, _, _, _, info = env.step(np.array([0.5, 0.8]))
     state = dict(zip((e[0] for e in STATE_ENTRIES), env.sim.state(), strict=True))
     values = {**state, "airspeed": info["airspeed"], "alpha": info["alpha"]}
     values.update({f"is_{m}": float(m == info["manoeuvre"]) for m in env.manoeuvre_names})
-    if len(layout) != obs.shape[0]:
-        raise ExportError(f"the env observes {obs.shape[0]} values, the exporter knows "
-                          f"{len(layout)}: update jsbsim_mxs.export.observation_layout")
     for e in layout:
-        if np.float32(values[e["name"]]) != obs[e["index"]]:
+        want, got = np.float32(values[e["name"]]), obs[e["index"]]
+        # Air data is computed from the air velocity, JSBSim's own figures may round apart.
+        tol = 1e-4 * max(1.0, abs(float(want))) if e["frame"] == "air-relative" else 0.0
+        if not abs(float(got) - float(want)) <= tol:
             raise ExportError(f"observation element {e['index']} is not {e['name']}: update "
                               "jsbsim_mxs.export.observation_layout")
 
@@ -615,7 +620,8 @@ def build_spec(run: Path, actor: Actor, cfg: Any, layout: list[dict[str, Any]],
 
     sizes = actor.sizes
     n_params = sum(w.size + b.size for w, b in zip(actor.weights, actor.biases, strict=True))
-    manoeuvres = list(cfg.env_kwargs().get("manoeuvres") or ())
+    env_kwargs = cfg.env_kwargs()
+    manoeuvres = list(env_kwargs.get("manoeuvres") or ())
     low, high = actor.low.tolist(), actor.high.tolist()
     norm = None
     if actor.obs_mean is not None:
@@ -631,7 +637,8 @@ def build_spec(run: Path, actor: Actor, cfg: Any, layout: list[dict[str, Any]],
             "size": sizes[0], "dtype": "float32", "entries": layout,
             "one_hot": manoeuvres,
             "notes": "Position is re-based to zero when a manoeuvre starts. Body axes: x "
-                     "forward, y right, z down. Bounds the env treats as divergence: |position| "
+                     "forward, y right, z down. Body velocities are ground-relative (inertial), "
+                     "air data air-relative. Bounds the env treats as divergence: |position| "
                      "<= 1000 m, |body velocity| <= 100 m/s, |rate| <= 50 rad/s, airspeed <= "
                      "60 m/s.",
         },
@@ -657,6 +664,13 @@ def build_spec(run: Path, actor: Actor, cfg: Any, layout: list[dict[str, Any]],
             "reset": "elevator = the position at engagement (the run's episodes began at "
                      "reset_elevator_rad, the trim elevator)",
             "outputs": ["elevator (rad)", "elevator_rate (rad/s)", "throttle (0..1)"],
+            "actuator": "trained through the aircraft's servo model (lag, rate limit): the "
+                        "elevator output is the servo's command" if env_kwargs.get("actuator")
+                        else "trained with the elevator at its commanded position (no servo "
+                             "model); a real servo adds its lag",
+            "wind": "trained in wind (see the run's config.toml)"
+                    if env_kwargs.get("wind") or env_kwargs.get("wind_randomisation")
+                    else "trained in still air",
         },
         "network": {
             "algorithm": actor.algorithm, "policy_class": actor.policy_class,

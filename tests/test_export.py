@@ -129,14 +129,19 @@ def test_export_writes_every_file(runs: dict[str, Path], exported: dict[str, Pat
 
 
 def test_observation_layout_is_checked_against_the_env(runs: dict[str, Path]) -> None:
-    for preset in ("E", "G"):
-        kwargs = load_run_config(runs[preset]).env_kwargs()
+    for preset, extra in (("E", {}), ("G", {}), ("E", {"air_data": True}),
+                          ("G", {"air_data": True, "reduced_observation": False})):
+        kwargs = {**load_run_config(runs[preset]).env_kwargs(), **extra}
         env, layout = MXSEnv(**kwargs), observation_layout(kwargs)
         _check_layout(env, layout)
+        names = [e["name"] for e in layout]
+        if extra.get("air_data"):  # airspeed and alpha after the state, before any one-hot
+            tail = ["airspeed", "alpha"] + (["is_hover", "is_descent"] if preset == "G" else [])
+            assert names[-len(tail):] == tail
         for i, j in ((0, 1), (2, 3), (4, 5), (len(layout) - 2, len(layout) - 1)):
             swapped = [dict(e) for e in layout]
             swapped[i]["name"], swapped[j]["name"] = layout[j]["name"], layout[i]["name"]
-            with pytest.raises(ExportError, match="observation element"):
+            with pytest.raises(ExportError, match=r"update jsbsim_mxs\.export\.observation_layout"):
                 _check_layout(env, swapped)
 
 
