@@ -5,10 +5,11 @@ exports a PPO policy of that shape (untrained, unless --run gives a trained run:
 not depend on the weights) and times, per call on a single observation:
 SB3 `predict` (torch, one thread), the numpy runtime, onnxruntime (one thread), the C code
 through ctypes, and the C code in a native loop (`cc -O2`, no Python: the on-board cost), both
-`mxs_policy_act` and the whole `mxs_controller_step`. Prints a table (or --json) with the
-minimum and the median of --repeats rounds of --calls calls each (the minimum is the cost with
-the least interference from other work), the weights' bytes and the compiled object's size,
-and the load average before and after.
+`mxs_policy_act` and the whole `mxs_controller_step`. Times are process CPU time, so that on a
+shared machine the waits for a core are left out (caches shared with other work still slow
+it). Prints a table (or --json) with the minimum and the median of --repeats rounds of --calls
+calls each, the weights' bytes and the compiled object's size, and the load average before and
+after.
 
     python tools/bench_policy.py [--calls 1000] [--repeats 30] [--run E=runs/E --run G=runs/G]
 """
@@ -39,7 +40,7 @@ HARNESS = r"""
 static double now(void)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);  /* CPU time: waits for a core left out */
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
@@ -94,17 +95,18 @@ def _untrained_run(preset: str, folder: Path) -> Path:
 
 
 def _time(fn, observations: np.ndarray, calls: int, repeats: int) -> tuple[float, float]:
-    """(min, median) µs per call of fn(obs) over `repeats` rounds of `calls` single
-    observations. The minimum is the cost with the least interference from other work."""
+    """(min, median) CPU µs per call of fn(obs) over `repeats` rounds of `calls` single
+    observations. CPU time (of the process, all its threads), not wall time: on a shared
+    machine the time spent waiting for a core is not the controller's cost."""
     n = len(observations)
     for i in range(min(calls, 200)):  # warm up
         fn(observations[i % n])
     rounds = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time_ns()
         for i in range(calls):
             fn(observations[i % n])
-        rounds.append((time.perf_counter() - t0) / calls * 1e6)
+        rounds.append((time.process_time_ns() - t0) / calls * 1e-3)
     return min(rounds), statistics.median(rounds)
 
 
@@ -169,8 +171,8 @@ def _table(result: dict) -> str:
             ("c_ctypes", "C via ctypes"), ("c_native", "C native"),
             ("c_native_controller_step", "C controller step")]
     width = [max(len(t) + 2, 19) for _, t in cols]
-    lines = [f"µs per action on one observation, min / median of {result['repeats']} rounds; "
-             "the control period is 10,000 µs",
+    lines = [f"CPU µs per action on one observation, min / median of {result['repeats']} "
+             "rounds; the control period is 10,000 µs",
              f"{'network':26}" + "".join(f"{t:>{w}}" for (_, t), w in zip(cols, width,
                                                                           strict=True))
              + f"{'weights B':>11}{'object B':>10}"]
