@@ -23,6 +23,8 @@ EPILOG = """examples:
   jsbsim-mxs evaluate runs/NAME        fly it again, write CSV, summary and figures
   jsbsim-mxs link runs/G --sequence descent,hover
   jsbsim-mxs robustness runs/NAME    success and reward over a ladder of wind and start noise
+  jsbsim-mxs export runs/NAME --out exported/NAME   ONNX, numpy and C controller
+  jsbsim-mxs evaluate runs/NAME --policy exported/NAME   fly the export, no torch
 """
 
 
@@ -180,6 +182,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from .export import export_run, parse_formats
+
+    formats = parse_formats(args.format)  # checked before the (slow) model load
+    out = Path(args.out)
+    print(f"exporting {args.run} as {', '.join(formats)} + policy.json (checked against SB3)")
+    files = export_run(Path(args.run), out, formats)
+    print(f"wrote {out}: " + ", ".join(f"{name} ({sha[:12]})" for name, sha in files.items()))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="jsbsim-mxs", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
@@ -240,6 +253,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="time per measurement, 0.1..600 (3)")
     b.set_defaults(func=cmd_bench)
 
+    x = sub.add_parser("export", help="export a run's controller: ONNX, numpy, C",
+                       description="Write the trained run's deterministic actor as policy.onnx, "
+                                   "policy.npz and C99 (mxs_policy.h/.c, with the on-board "
+                                   "elevator loop), and policy.json describing the observation, "
+                                   "action, control period, network and provenance. Fly it "
+                                   "with `jsbsim-mxs evaluate RUN --policy DIR` or "
+                                   "jsbsim_mxs.policy.load_policy.")
+    x.add_argument("run", help="a trained run folder (runs/NAME)")
+    x.add_argument("--out", required=True, help="output folder (must not exist or be empty)")
+    x.add_argument("--format", default="onnx,npz,c",
+                   help="comma-separated subset of onnx,npz,c (default all; policy.json always)")
+    x.set_defaults(func=cmd_export)
+
     from .train_cli import add_training_commands
 
     add_training_commands(sub)
@@ -251,7 +277,9 @@ def main(argv: list[str] | None = None) -> int:
     # The command line as typed, for the run folder's record.
     args.argv = ["jsbsim-mxs", *argv] if argv is not None else list(sys.argv)
     from .config import ConfigError
+    from .export import ExportError
     from .files import OutputError
+    from .policy import PolicyError
     from .replay import ReplayError
     from .runs import RunError
     from .sim import SimulationError
@@ -260,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
 
     expected: tuple[type[BaseException], ...] = (
         FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError,
-        ConfigError, RunError, OutputError)
+        ConfigError, RunError, OutputError, ExportError, PolicyError)
     try:
         return int(args.func(args) or 0)
     except expected as exc:

@@ -51,14 +51,15 @@ def _make_env(run: Path, model: Any, cfg: RunConfig):
     except (ValueError, TypeError) as exc:
         raise RunError(f"{run / runs.CONFIG}: the environment refuses it: {exc}") from None
     if model.observation_space.shape != env.observation_space.shape:
-        raise RunError(f"{run / runs.MODEL}: observation has {model.observation_space.shape} "
+        where = model.folder / "policy.json" if hasattr(model, "spec") else run / runs.MODEL
+        raise RunError(f"{where}: observation has {model.observation_space.shape} "
                        f"elements but {run / runs.CONFIG} makes {env.observation_space.shape}: "
                        "model and config do not belong together")
     return env
 
 
-def _eval_folder(run: Path) -> Path:
-    out = run / runs.EVAL
+def _eval_folder(run: Path, name: str = runs.EVAL) -> Path:
+    out = run / name
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise RunError(f"{out}: exists and is not a folder; move it away to evaluate")
     return out
@@ -113,12 +114,22 @@ def _check_seed(seed: int) -> None:
         raise RunError(f"--seed must be an integer in 0..{2**32 - 1:_}, got {seed!r}")
 
 
+def _load_exported(folder: Path, backend: str) -> Any:
+    """An exported controller (jsbsim-mxs export) in place of the SB3 model: no torch."""
+    from .policy import load_policy
+
+    return load_policy(folder, backend)
+
+
 def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
                  airspeed_noise: float | None = None, alpha_noise: float | None = None,
-                 gamma_noise: float | None = None, seed: int = 0) -> dict[str, Any]:
+                 gamma_noise: float | None = None, seed: int = 0, policy: Path | None = None,
+                 backend: str = "numpy") -> dict[str, Any]:
     """Fly `episodes` episodes per manoeuvre (seeds seed, seed + 1, ...); write the first
     episode's CSV and figures, and eval/summary.json with success rate, terminal reward and
-    end reasons. Start noise given here replaces the run's own (validated as the config is)."""
+    end reasons. Start noise given here replaces the run's own (validated as the config is).
+    With `policy` (an exported folder) that controller flies instead of the SB3 model, into
+    eval_policy/, so the model's own eval/ stays beside it for comparison."""
     from . import trajectory
 
     run = Path(run)
@@ -131,8 +142,10 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
                                          ("alpha_noise", alpha_noise),
                                          ("gamma_noise", gamma_noise)) if v is not None}
     cfg = _config(run, noise)
-    out = _eval_folder(run)
-    model = runs.load_model(run)
+    if policy is not None and not deterministic:
+        raise RunError(f"{policy}: an exported policy is deterministic; drop --stochastic")
+    out = _eval_folder(run, runs.EVAL if policy is None else "eval_policy")
+    model = runs.load_model(run) if policy is None else _load_exported(Path(policy), backend)
     env = _make_env(run, model, cfg)
     names = list(env.manoeuvre_names)
     csv_names = ["output.csv" if i == 0 else f"{m}_output.csv" for i, m in enumerate(names)]
@@ -142,7 +155,7 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
     _check_figures(out, plan)
 
     result: dict[str, Any] = {"deterministic": deterministic, "episodes": episodes, "seed": seed,
-                              "model": runs.MODEL,
+                              "model": runs.MODEL if policy is None else None,
                               "start_noise": {k: cfg.env[k] for k in (
                                   "airspeed_noise", "alpha_noise", "gamma_noise")},
                               "manoeuvres": {}}
@@ -150,6 +163,8 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
         import torch
 
         torch.manual_seed(seed)
+    if policy is not None:
+        result["policy"] = {"folder": str(Path(policy).resolve()), "backend": backend}
     firsts = []
     for manoeuvre in names:
         summaries = []

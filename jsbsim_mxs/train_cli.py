@@ -120,14 +120,16 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             raise _usage("give --noise or --airspeed-noise/--alpha-noise, not both")
         noise["airspeed_noise"], noise["alpha_noise"] = args.noise
     result = evaluate_run(Path(args.run), episodes=args.episodes,
-                          deterministic=not args.stochastic, seed=args.seed, **noise)
+                          deterministic=not args.stochastic, seed=args.seed,
+                          policy=Path(args.policy) if args.policy else None,
+                          backend=args.backend, **noise)
     for name, r in result["manoeuvres"].items():
         first = r["first_episode"]
         print(f"{name}: success {r['success_rate']:.2f}, terminal reward "
               f"{r['terminal_reward_mean']:.3f} ± {r['terminal_reward_std']:.3f} over "
               f"{args.episodes} episode(s); first episode ended by {first['end_reason']} after "
               f"{first['steps']} steps")
-    print(f"wrote {Path(args.run) / 'eval'}")
+    print(f"wrote {Path(args.run) / ('eval_policy' if args.policy else 'eval')}")
     return 0
 
 
@@ -250,6 +252,11 @@ def add_training_commands(sub: Any) -> None:
     e.add_argument("--gamma-noise", type=float,
                    help="flight path half-range, rad (pitch moved, alpha at trim)")
     e.add_argument("--seed", type=int, default=0, help="seed of the first episode (0)")
+    e.add_argument("--policy", metavar="DIR",
+                   help="fly an exported controller (jsbsim-mxs export) instead of model.zip, "
+                        "without torch; writes RUN/eval_policy/")
+    e.add_argument("--backend", choices=["numpy", "onnxruntime", "c"], default="numpy",
+                   help="runtime for --policy (default numpy)")
     e.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("plot", help="redraw a run's figures from its eval CSVs",
