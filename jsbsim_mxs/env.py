@@ -60,7 +60,7 @@ import numpy as np
 
 from . import physics
 from .fits import load_fits
-from .rewards import MANOEUVRE_PARAMS, MANOEUVRES, Manoeuvre, StepState, make_manoeuvre
+from .manoeuvres import Manoeuvre, StepState, build_manoeuvres
 from .sim import Simulator, Start
 
 MAX_RATE = math.radians(60.0)
@@ -74,7 +74,6 @@ _HIGH = np.array([MAX_POSITION] * 3 + [MAX_VELOCITY] * 3 + [1.0] * 4 + [MAX_RATE
 _HIGH_LIST = _HIGH.tolist()
 _le = operator.le
 REDUCED = (0, 2, 3, 5, 7, 9, 11)  # x, z, u, w, qj, qw, q within the 13-state
-_REWARD_KEYS = ("x_lim", "u_lim", "w_climb", "w_theta", "w_wp", "waypoints", "hover_steps")
 
 
 class MXSEnv(gym.Env):
@@ -86,13 +85,10 @@ class MXSEnv(gym.Env):
                  alpha_noise: float = 0.0, gamma_noise: float = 0.0, max_steps: int = 1000,
                  render_mode: str | None = None,
                  root: str | None = None, **reward_params: Any) -> None:
-        unknown = set(reward_params) - set(_REWARD_KEYS)
-        if unknown:
-            raise TypeError(f"MXS-v0 got unknown parameter {sorted(unknown)[0]!r}")
-        names = tuple(manoeuvres) if manoeuvres else (manoeuvre,)
-        for name in names:
-            if name not in MANOEUVRES:
-                raise ValueError(f"unknown manoeuvre {name!r}; choose from {', '.join(MANOEUVRES)}")
+        # Names, "module:Class" or "file.py:Class" specs, or classes (jsbsim_mxs.manoeuvres).
+        self.rewards: dict[str, Manoeuvre] = build_manoeuvres(
+            tuple(manoeuvres) if manoeuvres else (manoeuvre,), reward_params)
+        names = tuple(self.rewards)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
         if start not in ("published", "trim"):
@@ -105,9 +101,6 @@ class MXSEnv(gym.Env):
             raise ValueError(f"max_steps must be >= 1, got {max_steps!r}")
         self.manoeuvre_names = names
         self.multi = manoeuvres is not None and len(names) > 0 and bool(manoeuvres)
-        self.rewards: dict[str, Manoeuvre] = {
-            n: make_manoeuvre(n, **{k: v for k, v in reward_params.items()
-                                    if k in MANOEUVRE_PARAMS[n]}) for n in names}
         self.reduced = bool(reduced_observation)
         self.max_steps = int(max_steps)
         self.render_mode = render_mode

@@ -1,7 +1,9 @@
 """Rewards and end conditions for the four published MXS2 manoeuvres.
 
-Each manoeuvre is asked once per 0.01 s agent step for an :class:`Outcome` of the state reached.
-Angles are radians; ``x`` and ``z`` are metres from the start with ``z`` positive downwards.
+They are defined and registered through the public manoeuvre API of ``jsbsim_mxs.manoeuvres``,
+exactly as a user's own manoeuvre is (see docs/MANOEUVRE-API.md). Each manoeuvre is asked once
+per 0.01 s agent step for an :class:`Outcome` of the state reached. Angles are radians; ``x``
+and ``z`` are metres from the start with ``z`` positive downwards.
 
 descent
     Every step pays the waypoint term (zero unless waypoints are set): for each waypoint still
@@ -46,65 +48,24 @@ An episode cut by the environment (time limit, divergence) never succeeds.
 
 from __future__ import annotations
 
-import abc
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from typing import ClassVar
 
-MANOEUVRES = ("descent", "hover", "turnaround", "climb")
+from .manoeuvres import (
+    Manoeuvre,
+    ManoeuvreError,
+    Outcome,
+    StepState,
+    _register_builtin,
+    make_manoeuvre,
+    param,
+)
 
-
-@dataclass(slots=True)  # not frozen: built every step, and frozen init is slow
-class StepState:
-    x: float  # m forward from the start (world north)
-    z: float  # m down from the start (positive = below the start)
-    u: float  # body x velocity, m/s
-    w: float  # body z velocity, m/s
-    theta: float  # continuous longitudinal pitch, rad, in (-pi, pi]
-    q: float  # pitch rate, rad/s
-    speed: float  # |v_b|, m/s
-    n: int  # agent steps taken so far in this episode (1 after the first step)
-
-
-@dataclass
-class Outcome:
-    """One step's result; ``reward`` is the sum of the ``end`` and ``waypoint`` terms.
-
-    ``success`` is meaningful on the terminating step only (False on every other step)."""
-
-    reward: float
-    terminated: bool
-    reason: str | None
-    terms: dict[str, float]
-    success: bool = False
-
-
-def _finite(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return float(value)
-
-
-def _positive(name: str, value: object) -> float:
-    if _finite(name, value) <= 0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    return float(value)
-
-
-def _is_seq(value: object) -> bool:
-    return isinstance(value, Sequence) and not isinstance(value, (str, bytes))
-
-
-class Manoeuvre(abc.ABC):
-    name: ClassVar[str]
-
-    def reset(self) -> None:  # noqa: B027 - most manoeuvres remember nothing
-        """Forget whatever was remembered from the previous episode."""
-
-    @abc.abstractmethod
-    def step(self, s: StepState) -> Outcome:
-        """Reward and end condition for the state reached by one agent step."""
+__all__ = [
+    "MANOEUVRES", "MANOEUVRE_PARAMS", "Climb", "Descent", "Hover", "Manoeuvre", "ManoeuvreError",
+    "Outcome", "StepState", "Turnaround", "make_manoeuvre",
+]
 
 
 @dataclass
@@ -123,35 +84,25 @@ CLIMB_MIN_GAIN = 15.0  # m
 _PITCH_M270 = math.radians(-270.0)
 
 
+@_register_builtin
 @dataclass(frozen=True)
 class Descent(Manoeuvre):
     """Descent; the waypoint term is paid on every step, the terminating one included."""
 
     name: ClassVar[str] = "descent"
-    x_lim: float = 30.0
-    u_lim: float = 25.0
-    w_climb: float = 1.0
-    w_theta: float = 0.0
-    w_wp: float = 0.0
-    waypoints: tuple[tuple[float, float], ...] = ()
-    v0: float = 15.0
+    x_lim: float = param(30.0, gt=0, doc="m ahead where the descent ends")
+    u_lim: float = param(25.0, gt=0, doc="largest forward speed, m/s")
+    # Negative weights could zero the end-reward denominator.
+    w_climb: float = param(1.0, ge=0, doc="weight of any climb back from the deepest point")
+    w_theta: float = param(0.0, doc="weight of the pitch penalty at the end")
+    w_wp: float = param(0.0, doc="weight of the waypoint term")
+    waypoints: tuple[tuple[float, float], ...] = param((), doc="(x, z) pairs, m, z down")
+    v0: float = param(15.0, gt=0, settable=False, doc="start speed of k = speed^2 / v0^2")
     # Mutable per-episode memory inside the frozen parameters; not part of equality or hashing.
     _mem: _Memory = field(default_factory=_Memory, init=False, repr=False, compare=False)
 
-    def __post_init__(self) -> None:
-        _positive("x_lim", self.x_lim)
-        _positive("u_lim", self.u_lim)
-        # Negative weights could zero the end-reward denominator.
-        if _finite("w_climb", self.w_climb) < 0:
-            raise ValueError(f"w_climb must be >= 0, got {self.w_climb!r}")
-        _finite("w_theta", self.w_theta)
-        _finite("w_wp", self.w_wp)
-        _positive("v0", self.v0)
-        wps = self.waypoints
-        if not _is_seq(wps) or not all(_is_seq(p) and len(p) == 2 for p in wps):
-            raise ValueError(f"waypoints must be a sequence of (x, z) pairs, got {wps!r}")
-        pairs = tuple((_finite("waypoints x", x), _finite("waypoints z", z)) for x, z in wps)
-        object.__setattr__(self, "waypoints", pairs)  # lists from a config become tuples
+    def marks(self) -> dict[str, list[tuple[float, ...]]]:
+        return {"waypoints": list(self.waypoints)} if self.waypoints else {}
 
     def reset(self) -> None:
         self._mem.z_max = 0.0
@@ -194,15 +145,11 @@ _HOVER_THETA_LO = math.radians(85.0)
 _HOVER_THETA_HI = math.radians(95.0)
 
 
+@_register_builtin
 @dataclass(frozen=True)
 class Hover(Manoeuvre):
     name: ClassVar[str] = "hover"
-    hover_steps: int = 250
-
-    def __post_init__(self) -> None:
-        steps = self.hover_steps
-        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
-            raise ValueError(f"hover_steps must be an integer >= 1, got {self.hover_steps!r}")
+    hover_steps: int = param(250, ge=1, doc="steps after which the closeness score ends it")
 
     def step(self, s: StepState) -> Outcome:
         if (
@@ -228,13 +175,11 @@ class Hover(Manoeuvre):
         return Outcome(0.0, False, None, {"end": 0.0})
 
 
+@_register_builtin
 @dataclass(frozen=True)
 class Turnaround(Manoeuvre):
     name: ClassVar[str] = "turnaround"
-    w_climb: float = 1.0
-
-    def __post_init__(self) -> None:
-        _positive("w_climb", self.w_climb)
+    w_climb: float = param(1.0, gt=0, doc="weight of the height change")
 
     def step(self, s: StepState) -> Outcome:
         if s.x < 0.0:
@@ -245,15 +190,12 @@ class Turnaround(Manoeuvre):
         return Outcome(0.0, False, None, {"end": 0.0})
 
 
+@_register_builtin
 @dataclass(frozen=True)
 class Climb(Manoeuvre):
     name: ClassVar[str] = "climb"
-    x_lim: float = 30.0
-    w_theta: float = 0.0
-
-    def __post_init__(self) -> None:
-        _positive("x_lim", self.x_lim)
-        _finite("w_theta", self.w_theta)
+    x_lim: float = param(30.0, gt=0, doc="m ahead where the climb ends")
+    w_theta: float = param(0.0, doc="weight of the pitch penalty at the end")
 
     def step(self, s: StepState) -> Outcome:
         # Reaching x_lim wins over a low speed on the same step.
@@ -265,27 +207,9 @@ class Climb(Manoeuvre):
         return Outcome(0.0, False, None, {"end": 0.0})
 
 
-_CLASSES: dict[str, type[Manoeuvre]] = {
-    "descent": Descent,
-    "hover": Hover,
-    "turnaround": Turnaround,
-    "climb": Climb,
-}
-
+# The published four, registered above through the same API as any other manoeuvre.
+_PUBLISHED = (Descent, Hover, Turnaround, Climb)
+MANOEUVRES = tuple(cls.name for cls in _PUBLISHED)
 MANOEUVRE_PARAMS: dict[str, tuple[str, ...]] = {
-    name: tuple(f.name for f in fields(cls) if f.init) for name, cls in _CLASSES.items()
+    cls.name: tuple(f.name for f in fields(cls) if f.init) for cls in _PUBLISHED
 }
-
-
-def make_manoeuvre(name: str, **params: object) -> Manoeuvre:
-    """Build the manoeuvre ``name`` with the given parameters (others keep their defaults)."""
-    if name not in _CLASSES:
-        raise ValueError(f"unknown manoeuvre {name!r}; valid names: {', '.join(MANOEUVRES)}")
-    valid = MANOEUVRE_PARAMS[name]
-    unknown = sorted(set(params) - set(valid))
-    if unknown:
-        raise ValueError(
-            f"manoeuvre {name!r} does not take parameter(s) {', '.join(unknown)}; "
-            f"valid parameters: {', '.join(valid) or '(none)'}"
-        )
-    return _CLASSES[name](**params)
