@@ -4,6 +4,14 @@ A file has a top-level ``description`` and the tables ``[env]`` (keyword argumen
 Gymnasium environment), ``[policy]`` (network shape), ``[ppo]`` (SB3 PPO settings) and ``[train]``.
 Every key is optional except ``env.manoeuvre`` or ``env.manoeuvres``; unknown keys are errors, so a
 typo never silently falls back to a default. The seven published runs ship as presets A-G.
+
+A manoeuvre is named as the environment takes it: a registered name, ``"package.module:Class"``
+or ``"path/to/file.py:Class"`` (a relative path is relative to the config file). Its parameters
+are keys of ``[env]`` beside the environment's own, checked against the parameters the manoeuvre
+declares (``jsbsim_mxs.manoeuvres``); with several manoeuvres a key goes to each that takes it.
+A loaded config names each manoeuvre so that a fresh process finds it again (the registered name
+of a published manoeuvre, else the import path or absolute file path), so a run folder's
+``config.toml`` is enough to evaluate it.
 """
 
 from __future__ import annotations
@@ -19,13 +27,27 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from jsbsim_mxs.rewards import MANOEUVRE_PARAMS, MANOEUVRES
+from jsbsim_mxs.manoeuvres import (
+    Manoeuvre,
+    ManoeuvreError,
+    Param,
+    manoeuvre_class,
+    manoeuvre_params,
+    manoeuvre_spec,
+)
+from jsbsim_mxs.rewards import _PUBLISHED
 
 PRESETS = ("A", "B", "C", "D", "E", "F", "G")
 PUBLISHED_AIRSPEEDS = (15.0, 17.5, 20.0, 22.5, 25.0)  # m/s, the paper's trim points
 AIRSPEED_RANGE = (10.0, 25.0)  # m/s, where the trim solver works
-# Manoeuvre parameters a config may set; v0 stays fixed at the published 15 m/s.
-MANOEUVRE_KEYS = ("x_lim", "u_lim", "w_climb", "w_theta", "w_wp", "waypoints", "hover_steps")
+# The published manoeuvres' parameters (v0 is not settable: it stays the published 15 m/s). A
+# config always holds a value for each, the default when unused, as it did before manoeuvres
+# could come from outside the package; other manoeuvres' parameters are held only when used.
+_PUBLISHED_PARAMS: dict[str, Param] = {}
+for _cls in _PUBLISHED:
+    for _key, _p in manoeuvre_params(_cls, settable_only=True).items():
+        _PUBLISHED_PARAMS.setdefault(_key, _p)
+MANOEUVRE_KEYS = tuple(_PUBLISHED_PARAMS)
 
 
 class ConfigError(ValueError):
@@ -67,10 +89,14 @@ _WAYPOINTS = _Rule(
     lambda v: _seq(v) and all(_seq(p) and len(p) == 2 and all(map(_is_num, p)) for p in v),
     lambda v: tuple((float(x), float(z)) for x, z in v),
 )
+def _is_spec(v: Any) -> bool:
+    return (isinstance(v, str) and v != "") or (isinstance(v, type) and issubclass(v, Manoeuvre))
+
+
+_MANOEUVRE = _Rule("a manoeuvre name, 'package.module:Class' or 'file.py:Class'", _is_spec)
 _MANOEUVRES = _Rule(
-    "a list of distinct manoeuvres from " + ", ".join(MANOEUVRES),
-    # all() stops at the first non-name, so set() only ever sees strings
-    lambda v: _seq(v) and all(m in MANOEUVRES for m in v) and len(set(v)) == len(v),
+    "a list of manoeuvres (names, 'package.module:Class' or 'file.py:Class')",
+    lambda v: _seq(v) and all(map(_is_spec, v)),
     tuple,
 )
 _POSITIVE = _num("a number > 0", lambda v: v > 0)
@@ -79,16 +105,10 @@ _NON_NEGATIVE = _num("a number >= 0", lambda v: v >= 0)
 # table -> key -> (default, checker); the order here is the order to_toml writes.
 _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
     "env": {
-        "manoeuvre": (None, _choice(*MANOEUVRES)),
+        "manoeuvre": (None, _MANOEUVRE),
         "manoeuvres": ((), _MANOEUVRES),
         "reduced_observation": (False, _Rule("true or false", lambda v: isinstance(v, bool))),
-        "x_lim": (30.0, _POSITIVE),
-        "u_lim": (25.0, _POSITIVE),
-        "w_climb": (1.0, _POSITIVE),
-        "w_theta": (0.0, _num()),
-        "w_wp": (0.0, _num()),
-        "waypoints": ((), _WAYPOINTS),
-        "hover_steps": (250, _int(1)),
+        # ... then the manoeuvres' parameters, in this place in to_toml ...
         "start": ("published", _choice("published", "trim")),
         "airspeed": (15.0, _num("a number within 10..25 (m/s)", lambda v: 10 <= v <= 25)),
         "airspeed_noise": (0.0, _NON_NEGATIVE),
@@ -126,30 +146,45 @@ _DESCRIPTION = _Rule("a string", lambda v: isinstance(v, str))
 
 
 def _defaults(table: str) -> dict[str, Any]:
-    return {key: default for key, (default, _) in _SCHEMA[table].items()}
+    out = {key: default for key, (default, _) in _SCHEMA[table].items()}
+    if table == "env":
+        out.update({key: p.default for key, p in _PUBLISHED_PARAMS.items()})
+    return out
 
 
-def _names(env: Mapping[str, Any]) -> tuple[str, ...]:
+def _specs(env: Mapping[str, Any]) -> tuple[Any, ...]:
     return env["manoeuvres"] or (env["manoeuvre"],)
 
 
-def _used(env: Mapping[str, Any]) -> tuple[str, ...]:
-    """The manoeuvre parameters the chosen manoeuvre(s) take (the union for several)."""
-    names = _names(env)
-    return tuple(k for k in MANOEUVRE_KEYS if any(k in MANOEUVRE_PARAMS[m] for m in names))
+def _takes(specs: tuple[Any, ...], base: Path | None = None) -> dict[str, dict[str, Param]]:
+    """Manoeuvre name -> the parameters it takes, for the chosen manoeuvre(s)."""
+    out = {}
+    for spec in specs:
+        cls = manoeuvre_class(spec, base=base)
+        out[cls.name] = manoeuvre_params(cls, settable_only=True)
+    return out
+
+
+def _used(takes: Mapping[str, Mapping[str, Param]]) -> tuple[str, ...]:
+    """The parameters the chosen manoeuvre(s) take (the union): published ones first, in their
+    order, then the others in the order the manoeuvres declare them."""
+    keys = [k for k in MANOEUVRE_KEYS if any(k in t for t in takes.values())]
+    for t in takes.values():
+        keys += [k for k in t if k not in keys]
+    return tuple(keys)
 
 
 def _env_items(env: Mapping[str, Any]) -> Iterator[tuple[str, Any]]:
     """The env settings that mean something for this manoeuvre choice, in schema order."""
-    used = _used(env)
+    used = _used(_takes(_specs(env)))
     for key in _SCHEMA["env"]:
-        skip = (
-            (key == "manoeuvre" and env["manoeuvre"] is None)
-            or (key == "manoeuvres" and not env["manoeuvres"])
-            or (key in MANOEUVRE_KEYS and key not in used)
-        )
-        if not skip:
-            yield key, env[key]
+        if key == "manoeuvre" and env["manoeuvre"] is None:
+            continue
+        if key == "manoeuvres" and not env["manoeuvres"]:
+            continue
+        yield key, env[key]
+        if key == "reduced_observation":
+            yield from ((k, env[k]) for k in used)
 
 
 @dataclass(frozen=True)
@@ -226,8 +261,10 @@ def _toml(v: Any) -> str:
     raise TypeError(f"cannot write {v!r} as TOML")
 
 
-def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source: str) -> RunConfig:
-    """Validate ``raw`` (the explicitly set keys) on top of ``base`` or the defaults."""
+def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source: str,
+             folder: Path | None = None) -> RunConfig:
+    """Validate ``raw`` (the explicitly set keys) on top of ``base`` or the defaults; relative
+    manoeuvre file paths are relative to ``folder`` (else the working folder)."""
 
     def fail(message: str) -> None:
         raise ConfigError(f"{where}: {message}")
@@ -247,10 +284,11 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
         if not isinstance(given, dict):
             fail(f"{table} must be a table, got {given!r}")
         for key in given:
-            if key not in schema:
+            if key not in schema and table != "env":  # [env] also holds manoeuvre parameters
                 fail(f"unknown key {table}.{key}; valid keys: {', '.join(schema)}")
         tables[table] = dict(getattr(base, table)) if base else _defaults(table)
-        tables[table].update({k: check(f"{table}.{k}", schema[k][1], v) for k, v in given.items()})
+        tables[table].update({k: check(f"{table}.{k}", schema[k][1], v) for k, v in given.items()
+                              if k in schema})
     description = base.description if base else ""
     if "description" in raw:
         description = check("description", _DESCRIPTION, raw["description"])
@@ -265,13 +303,7 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
         fail("env.manoeuvre and env.manoeuvres are both set; give exactly one")
     if env["manoeuvre"] is None and not env["manoeuvres"]:
         fail("env.manoeuvre (or a non-empty env.manoeuvres) is required")
-    used, defaults = _used(env), _defaults("env")
-    for key in MANOEUVRE_KEYS:
-        if key not in used:
-            if key in explicit:
-                takes = ", ".join(used) or "no parameters"
-                fail(f"env.{key} is not used by {' + '.join(_names(env))} (it takes {takes})")
-            env[key] = defaults[key]  # keeps equality and to_toml free of leftovers
+    _resolve_manoeuvres(env, raw.get("env", {}), base, fail, folder)
     # Caught here rather than at the first env reset, minutes into a run.
     speed, noise = env["airspeed"], env["airspeed_noise"]
     if env["start"] == "published" and speed not in PUBLISHED_AIRSPEEDS:
@@ -282,6 +314,66 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     if not AIRSPEED_RANGE[0] <= speed - noise <= speed + noise <= AIRSPEED_RANGE[1]:
         fail(f"env.airspeed_noise must keep airspeed within 10..25 m/s, got {speed:g} ± {noise:g}")
     return RunConfig(description, source=source, **tables)
+
+
+def _resolve_manoeuvres(env: dict[str, Any], given: Mapping[str, Any], base: RunConfig | None,
+                        fail: Callable[[str], Any], folder: Path | None) -> None:
+    """Resolve the manoeuvre(s) of ``env`` and settle their parameters in place.
+
+    A parameter's value: set here, else inherited from ``base`` if its manoeuvres took it too,
+    else the manoeuvre's default (manoeuvres sharing a key must then agree on the default)."""
+    label = "env.manoeuvres" if env["manoeuvres"] else "env.manoeuvre"
+    classes: dict[str, type[Manoeuvre]] = {}
+    for spec in _specs(env):
+        try:
+            cls = manoeuvre_class(spec, base=folder)
+        except ManoeuvreError as exc:
+            fail(f"{label}: {exc}")
+        if cls.name in classes:
+            fail(f"{label} names manoeuvre {cls.name!r} twice; give distinct manoeuvres")
+        classes[cls.name] = cls
+    canonical = tuple(manoeuvre_spec(c) for c in classes.values())
+    if env["manoeuvres"]:
+        env["manoeuvres"] = canonical
+    else:
+        env["manoeuvre"] = canonical[0]
+    takes = {n: manoeuvre_params(c, settable_only=True) for n, c in classes.items()}
+    used = _used(takes)
+    names = " + ".join(classes)
+    for key in given:
+        if key in _SCHEMA["env"] or key in used:
+            continue
+        if key in _PUBLISHED_PARAMS:
+            takes_text = ", ".join(used) or "no parameters"
+            fail(f"env.{key} is not used by {names} (it takes {takes_text})")
+        fail(f"unknown key env.{key}; valid keys: {', '.join([*_SCHEMA['env'], *used])}")
+    inherited = set(_used(_takes(_specs(base.env)))) if base else set()
+    for key in used:
+        sharing = [(n, t[key]) for n, t in takes.items() if key in t]
+        if key in given:
+            env[key] = given[key]
+        elif key not in inherited:
+            defaults = {repr(p.default) for _, p in sharing}
+            if len(defaults) > 1:
+                fail(f"env.{key} has different defaults in {', '.join(n for n, _ in sharing)}; "
+                     "set it")
+            env[key] = sharing[0][1].default
+        for name, p in sharing:
+            try:
+                env[key] = p.convert(env[key])
+            except ValueError:
+                fail(f"env.{key} must be {p.what} (manoeuvre {name!r}), got {env[key]!r}")
+    for key in list(env):
+        if key not in _SCHEMA["env"] and key not in used:
+            if key in _PUBLISHED_PARAMS:
+                env[key] = _PUBLISHED_PARAMS[key].default  # keeps equality free of leftovers
+            else:
+                del env[key]
+    for name, cls in classes.items():  # the manoeuvre's own cross-parameter checks
+        try:
+            cls(**{k: env[k] for k in takes[name]})
+        except ManoeuvreError as exc:
+            fail(f"env: {exc}")
 
 
 def _parse_toml(text: str, where: str) -> dict[str, Any]:
@@ -301,7 +393,8 @@ def _read(path: str | os.PathLike[str], where: str) -> str:
 def load_config(path: str | os.PathLike[str], *, where: str | None = None) -> RunConfig:
     """Read and validate a run config file; ``where`` names it in errors (default: the path)."""
     where = str(path) if where is None else where
-    return _resolve(_parse_toml(_read(path, where), where), where, None, where)
+    return _resolve(_parse_toml(_read(path, where), where), where, None, where,
+                    Path(path).resolve().parent)
 
 
 def _preset_name(name: str) -> str:
