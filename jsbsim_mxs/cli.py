@@ -21,6 +21,7 @@ EPILOG = """examples:
   jsbsim-mxs train --preset E          train the paper's climb agent (run E)
   jsbsim-mxs evaluate runs/NAME        fly it again, write CSV, summary and figures
   jsbsim-mxs link runs/G --sequence descent,hover
+  jsbsim-mxs manoeuvres examples/perch.py:Perch   a manoeuvre's parameters
 """
 
 
@@ -146,6 +147,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_manoeuvres(args: argparse.Namespace) -> int:
+    from . import manoeuvres as api
+
+    for spec in args.spec or api.registered_manoeuvres():
+        cls = api.manoeuvre_class(spec)
+        print(f"{cls.name}  ({api.manoeuvre_spec(cls)})")
+        for p in api.manoeuvre_params(cls).values():
+            note = "" if p.settable else " (not settable in env or config)"
+            doc = f" — {p.doc}" if p.doc else ""
+            print(f"  {p.name} = {p.default!r}: {p.what}{doc}{note}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="jsbsim-mxs", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
@@ -200,6 +214,13 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--seconds", type=float, default=3.0, help="time per measurement (3)")
     b.set_defaults(func=cmd_bench)
 
+    m = sub.add_parser("manoeuvres", help="list manoeuvres and their parameters",
+                       description="The registered manoeuvres (or those named) with each "
+                                   "parameter's default, type and bounds.")
+    m.add_argument("spec", nargs="*",
+                   help="names, package.module:Class or file.py:Class (default: all registered)")
+    m.set_defaults(func=cmd_manoeuvres)
+
     from .train_cli import add_training_commands
 
     add_training_commands(sub)
@@ -209,6 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from .config import ConfigError
+    from .manoeuvres import ManoeuvreError
     from .replay import ReplayError
     from .sim import SimulationError
     from .train import RunError
@@ -217,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
 
     expected: tuple[type[BaseException], ...] = (
         FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError,
-        ConfigError, RunError)
+        ConfigError, RunError, ManoeuvreError)
     try:
         return int(args.func(args) or 0)
     except expected as exc:

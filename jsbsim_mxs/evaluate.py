@@ -67,6 +67,7 @@ def fly_episode(model: Any, env: Any, *, seed: int | None = 0, deterministic: bo
     summary = {
         "manoeuvre": info["manoeuvre"], "steps": n, "end_reason": info["end_reason"],
         "terminated": bool(terminated), "diverged": bool(info["diverged"]),
+        "success": bool(info["success"]), "terms": dict(info["terms"]),
         "terminal_reward": float(cols["reward"][-1]), "episode_reward": float(total),
         "final_state": {**last, "pitch_deg": math.degrees(cols["pitch"][-1]),
                         "alpha_deg": math.degrees(cols["alpha"][-1]),
@@ -83,12 +84,15 @@ def fly_episode(model: Any, env: Any, *, seed: int | None = 0, deterministic: bo
 
 
 def _figures(cols: dict[str, list], folder: Path, stem: str, title: str,
-             waypoints: Any = None) -> list[str]:
+             marks: dict[str, list] | None = None) -> list[str]:
+    """Side view (with the manoeuvre's marks: waypoints, obstacles) and time traces."""
     from .plots import plot_side_view, plot_traces
 
     traj = {k: np.asarray(v) for k, v in cols.items()}
+    marks = marks or {}
     side = plot_side_view(traj, folder / f"{stem}side.png", title=title,
-                          waypoints=list(waypoints) if waypoints else None)
+                          waypoints=list(marks.get("waypoints") or []) or None,
+                          obstacles=list(marks.get("obstacles") or []) or None)
     traces = plot_traces(traj, folder / f"{stem}traces.png", title=title)
     return [side.name, traces.name]
 
@@ -120,12 +124,12 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
                 stem = "" if m_index == 0 else f"{manoeuvre}_"
                 trajectory.write_csv(out / f"{stem}output.csv", cols)
                 summary["figures"] = _figures(cols, out, stem, f"{cfg.description} — {manoeuvre}",
-                                              waypoints=getattr(env.rewards[manoeuvre],
-                                                                "waypoints", None))
+                                              env.rewards[manoeuvre].marks())
         rewards = np.array([s["terminal_reward"] for s in summaries])
         result["manoeuvres"][manoeuvre] = {
             "first_episode": summaries[0], "terminal_reward_mean": float(rewards.mean()),
             "terminal_reward_std": float(rewards.std()),
+            "success_rate": sum(s["success"] for s in summaries) / len(summaries),
             "end_reasons": sorted({s["end_reason"] for s in summaries}),
         }
     (out / "summary.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
@@ -145,6 +149,7 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]
                        f"{', '.join(sequence)}; this one flies {', '.join(env.manoeuvre_names)}")
     parts: list[dict[str, list]] = []
     summaries = []
+    marks: dict[str, list] = {"waypoints": [], "obstacles": []}
     offset, t0, state = (0.0, 0.0), 0.0, None
     for i, manoeuvre in enumerate(sequence):
         options: dict[str, Any] = {"manoeuvre": manoeuvre}
@@ -156,6 +161,11 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]
         cols["segment"] = [i] * len(cols["time"])
         parts.append(cols)
         summaries.append(summary)
+        # Each manoeuvre's marks, moved with its segment's re-based position.
+        dx, dz = offset
+        for key, shift in (("waypoints", (dx, dz)), ("obstacles", (dx, dz, dx, dz))):
+            marks[key] += [tuple(v + d for v, d in zip(m, shift, strict=True))
+                           for m in env.rewards[manoeuvre].marks().get(key, ())]
         s = env.sim.state()
         # Position is re-based at the switch (x' = x - x_T1); everything else carries on.
         offset = (cols["x"][-1], cols["z"][-1])
@@ -167,7 +177,7 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]
     out.mkdir(exist_ok=True)
     name = "link_" + "_".join(sequence)
     trajectory.write_csv(out / f"{name}.csv", merged)
-    figures = _figures(merged, out, f"{name}_", f"Linked: {' then '.join(sequence)}")
+    figures = _figures(merged, out, f"{name}_", f"Linked: {' then '.join(sequence)}", marks)
     result = {"sequence": sequence, "segments": summaries, "figures": figures,
               "csv": f"{name}.csv"}
     (out / f"{name}.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")

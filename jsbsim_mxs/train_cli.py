@@ -76,7 +76,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         first = r["first_episode"]
         print(f"{name}: terminal reward {r['terminal_reward_mean']:.3f} ± "
               f"{r['terminal_reward_std']:.3f} over {args.episodes} episode(s); first episode "
-              f"ended by {first['end_reason']} after {first['steps']} steps")
+              f"ended by {first['end_reason']} after {first['steps']} steps; "
+              f"{round(r['success_rate'] * args.episodes)} of {args.episodes} succeeded")
     print(f"wrote {Path(args.run) / 'eval'}")
     return 0
 
