@@ -53,6 +53,26 @@ def _versions() -> dict[str, str | None]:
     return out
 
 
+def _manoeuvre_sources(cfg: RunConfig) -> dict[str, dict[str, str | None]]:
+    """Each manoeuvre's spec and the sha256 of its source file: a run records which reward it
+    was trained on, user manoeuvres included."""
+    import hashlib
+    import inspect
+
+    from .manoeuvres import manoeuvre_class
+
+    out: dict[str, dict[str, str | None]] = {}
+    for spec in cfg.env["manoeuvres"] or (cfg.env["manoeuvre"],):
+        cls = manoeuvre_class(spec)
+        try:
+            path = inspect.getsourcefile(cls)
+            digest = hashlib.sha256(Path(path).read_bytes()).hexdigest() if path else None
+        except (TypeError, OSError):
+            path = digest = None
+        out[cls.name] = {"spec": spec, "source": path, "source_sha256": digest}
+    return out
+
+
 def make_vec_env(cfg: RunConfig, seed: int):
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
@@ -169,6 +189,7 @@ def train(cfg: RunConfig, out: Path, *, resume: bool = False, progress: bool = T
         "seed": seed, "timesteps_planned": total, "n_envs": int(cfg.train["n_envs"]),
         "versions": _versions(), **_git_state(),
         "fits_sha256": load_fits().sha256, "config": "config.toml",
+        "manoeuvres": _manoeuvre_sources(cfg),
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     if not resume:

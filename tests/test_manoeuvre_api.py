@@ -358,6 +358,8 @@ def test_train_and_evaluate_a_user_manoeuvre_through_the_cli(tmp_path):
                  "--out", str(out), "--no-progress", "--no-eval"]) == 0
     saved = (out / "config.toml").read_text()
     assert f'manoeuvre = "{HERE}:HoldLevel"' in saved and "x_end = 20.0" in saved
+    meta = json.loads((out / "metadata.json").read_text())["manoeuvres"]["hold_level"]
+    assert meta["source"] == str(HERE) and len(meta["source_sha256"]) == 64
     # A fresh process finds the manoeuvre from the run folder's config alone.
     done = subprocess.run([sys.executable, "-m", "jsbsim_mxs.cli", "evaluate", str(out),
                            "--episodes", "2"], capture_output=True, text=True, timeout=300,
