@@ -19,6 +19,8 @@ from typing import ClassVar
 
 from jsbsim_mxs import Manoeuvre, Outcome, StepState, param, register_manoeuvre
 
+_PITCH_SCALE = math.radians(45.0)  # a pitch this far outside the window counts as radius
+
 
 @register_manoeuvre
 @dataclass
@@ -35,15 +37,14 @@ class Perch(Manoeuvre):
     floor: float = param(5.0, gt=0, doc="m from the perch down to the ground")
     overshoot: float = param(2.0, gt=0, doc="m from the perch on to the wall beyond it")
     ceiling: float = param(15.0, gt=0, doc="m from the perch up to the ceiling")
-    w_near: float = param(1.0, ge=0, doc="weight of the per-step closeness term")
-    w_progress: float = param(1.0, ge=0, doc="reward per metre of approach to the perch")
+    w_best: float = param(100.0, ge=0, doc="weight of the closest-approach term")
     perch_reward: float = param(300.0, gt=0, doc="end reward for perching")
     fail_reward: float = param(-10.0, le=0, doc="end reward for leaving the space")
-    # Not parameters (init=False): the pitch bounds in radians, worked out once in check(), and
-    # the per-episode memory of the last step's distance to the perch.
+    # Not parameters (init=False): the pitch window in radians, worked out once in check(),
+    # and per-episode memory: the closeness to perching at the best moment so far.
     _pitch: tuple[float, float] = field(default=(0.0, 0.0), init=False, repr=False,
                                         compare=False)
-    _last_d: float = field(default=0.0, init=False, repr=False, compare=False)
+    _best: float = field(default=0.0, init=False, repr=False, compare=False)
 
     def check(self) -> None:
         if self.min_pitch_deg > self.max_pitch_deg:
@@ -53,18 +54,23 @@ class Perch(Manoeuvre):
             raise ValueError(f"radius must be smaller than floor and overshoot, got {self.radius}")
         # Once here, not every step: the env steps ~30,000 times a second.
         self._pitch = (math.radians(self.min_pitch_deg), math.radians(self.max_pitch_deg))
-        self.reset()
-
-    def reset(self) -> None:
-        self._last_d = math.hypot(self.ahead, self.below)  # every episode starts at (0, 0)
 
     def step(self, s: StepState) -> Outcome:
         xp, zp = self.ahead, self.below
         d = math.hypot(s.x - xp, s.z - zp)
-        # Paid on every step, the last included: sums to w_progress (d_start - d_end), so it
-        # leads toward the perch and cannot be farmed by going back and forth.
-        progress = self.w_progress * (self._last_d - d)
-        self._last_d = d
+        # How far from perching, in units of the success test: m <= 1 is exactly success.
+        lo, hi = self._pitch
+        excess = lo - s.theta if s.theta < lo else (s.theta - hi if s.theta > hi else 0.0)
+        m = max(d / self.radius, s.speed / self.max_speed,
+                1.0 + excess / _PITCH_SCALE if excess > 0.0 else 0.0)
+        # Closest approach so far, as closeness c = 1 / max(m, 1) in (0, 1]: paying each new
+        # best's gain sums to w_best (c_best - c_first), so it leads toward perching (in place,
+        # speed and pitch together) and cannot be farmed; the first step sets the mark.
+        c = 1.0 / max(m, 1.0)
+        gain = 0.0 if s.n <= 1 else self.w_best * max(c - self._best, 0.0)
+        if s.n <= 1 or c > self._best:
+            self._best = c
+        terms = {"end": 0.0, "best": gain, "margin": m, "distance": d}
         # Leaving the confined space ends it first, in this order.
         if s.x < 0.0:
             reason = "behind_start"
@@ -74,31 +80,22 @@ class Perch(Manoeuvre):
             reason = "hit_ground"
         elif s.z < zp - self.ceiling:
             reason = "hit_ceiling"
+        elif m <= 1.0:
+            terms["end"] = self.perch_reward
+            return Outcome(self.perch_reward + gain, True, "perched", terms, True)
         else:
-            reason = None
-        if reason is not None:
-            return Outcome(self.fail_reward + progress, True, reason, {
-                "end": self.fail_reward, "progress": progress, "near": 0.0, "distance": d})
-        lo, hi = self._pitch
-        if d <= self.radius and s.speed <= self.max_speed and lo <= s.theta <= hi:
-            return Outcome(self.perch_reward + progress, True, "perched", {
-                "end": self.perch_reward, "progress": progress, "near": 0.0, "distance": d}, True)
-        # Dense shaping: more the closer and the slower, so slowing down near the perch pays far
-        # more than flying past it (0.5 a step at 0.5 m and 1 m/s, 0.008 at the start). Farther
-        # than radius or faster than max_speed it is below w_near / 2: hovering near the perch for
-        # a whole 500-step episode earns less than 250, perching earns 300.
-        near = self.w_near / ((1.0 + d / self.radius) * (1.0 + s.speed / self.max_speed))
-        return Outcome(near + progress, False, None,
-                       {"end": 0.0, "progress": progress, "near": near, "distance": d})
+            return Outcome(gain, False, None, terms)
+        terms["end"] = self.fail_reward
+        return Outcome(self.fail_reward + gain, True, reason, terms)
 
     def marks(self) -> dict[str, list[tuple[float, ...]]]:
         xp, zp = self.ahead, self.below
         ground, wall, top = zp + self.floor, xp + self.overshoot, zp - self.ceiling
         return {
             "waypoints": [(xp, zp)],
-            # The perch post, the ground, the wall and the ceiling (0.4 m thick for the figure).
-            "obstacles": [(xp - 0.1, zp + 0.15, xp + 0.1, ground),
-                          (-1.0, ground, wall, ground + 0.4),
+            # The bounds of the space that end the episode: ground, wall, ceiling (drawn 0.4 m
+            # thick). The perch itself is a point: nothing holds it up that could be hit.
+            "obstacles": [(-1.0, ground, wall, ground + 0.4),
                           (wall, top, wall + 0.4, ground + 0.4),
                           (-1.0, top - 0.4, wall, top)],
         }

@@ -410,31 +410,37 @@ def test_perch_example_config_loads(Perch):
 
 def test_perch_reward_ends_and_success_as_documented(Perch):
     p = Perch()
-    up, d0 = math.radians(90.0), math.hypot(20.0, 5.0)
-    # Per step: w_near / ((1 + d / radius) (1 + V / max_speed)) + w_progress (d_prev - d).
-    out = p.step(st(x=17.0, z=1.0, speed=6.0))  # d = 5
-    assert not out.terminated
-    assert out.terms["near"] == pytest.approx(1.0 / ((1 + 5.0) * (1 + 2.0)))
-    assert out.terms["progress"] == pytest.approx(d0 - 5.0)
-    assert out.reward == pytest.approx(out.terms["near"] + out.terms["progress"])
-    out = p.step(st(x=20.3, z=5.4, speed=2.9, theta=up))  # d = 0.5
+    up, level_pitch = math.radians(90.0), 1.0 + (math.radians(45.0) - 0.03) / math.radians(45.0)
+    # m = max(d / radius, V / max_speed, pitch term); each new best of c = 1 / max(m, 1) pays
+    # w_best times its gain, from the second step on.
+    out = p.step(st(x=17.0, z=1.0, speed=6.0, n=1))  # d = 5
+    assert (out.reward, out.terminated) == (0.0, False) and out.terms["margin"] == 5.0
+    assert p.step(st(x=10.0, z=5.0, speed=6.0, n=2)).reward == 0.0  # d = 10: no new best
+    out = p.step(st(x=16.0, z=5.0, speed=6.0, n=3))  # d = 4: a new best
+    assert out.reward == out.terms["best"] == pytest.approx(100.0 * (1 / 4 - 1 / 5))
+    assert p.step(st(x=20.0, z=5.0, speed=1.0, n=4)).terms["margin"] == pytest.approx(
+        level_pitch)  # level, not nose-up: the pitch term binds
+    out = p.step(st(x=20.3, z=5.4, speed=2.9, theta=up, n=5))  # d = 0.5
     assert (out.terminated, out.reason, out.success) == (True, "perched", True)
-    assert out.reward == pytest.approx(300.0 + (5.0 - 0.5))
-    p.reset()  # the next episode starts d0 away again
-    assert p.step(st(x=0.0, z=0.0)).terms["progress"] == pytest.approx(0.0, abs=1e-12)
+    assert out.terms["margin"] == pytest.approx(2.9 / 3.0)
+    assert out.reward == pytest.approx(300.0 + 100.0 * (1.0 - 1 / level_pitch))
     for miss in (dict(x=20.0, z=6.01), dict(speed=3.01), dict(theta=math.radians(44.9)),
                  dict(theta=math.radians(135.1))):
-        out = p.step(st(**{"x": 20.0, "z": 5.0, "speed": 1.0, "theta": up, **miss}))
-        assert not out.terminated and not out.success and out.terms["near"] > 0, miss
+        out = p.step(st(**{"x": 20.0, "z": 5.0, "speed": 1.0, "theta": up, "n": 1, **miss}))
+        assert not out.terminated and not out.success and out.terms["margin"] > 1.0, miss
+    for edge in (dict(z=6.0), dict(speed=3.0), dict(theta=math.radians(45.0)),
+                 dict(theta=math.radians(135.0))):
+        out = p.step(st(**{"x": 20.0, "z": 5.0, "speed": 1.0, "theta": up, "n": 1, **edge}))
+        assert out.success, edge  # the bounds are inclusive
     for state, reason in ((dict(x=-0.01), "behind_start"), (dict(x=22.01), "hit_wall"),
                           (dict(z=10.01), "hit_ground"), (dict(z=-10.01), "hit_ceiling"),
                           (dict(x=-1.0, z=11.0), "behind_start")):
-        p.reset()
-        out = p.step(st(**state))
-        d = math.hypot(state.get("x", 5.0) - 20.0, state.get("z", 0.0) - 5.0)
+        p.step(st(x=10.0, z=5.0, speed=6.0, n=1))  # best so far: d = 10
+        out = p.step(st(**state, speed=6.0, n=2))
         assert (out.terminated, out.reason, out.success) == (True, reason, False)
-        assert out.reward == pytest.approx(-10.0 + d0 - d)
-    assert not p.step(st(x=22.0, z=10.0)).terminated  # the bounds themselves are inside
+        gain = 100.0 * max(1 / out.terms["margin"] - 1 / 10.0, 0.0)
+        assert out.reward == pytest.approx(-10.0 + gain)
+    assert not p.step(st(x=22.0, z=10.0)).terminated  # the space's bounds are inside
 
 
 def test_perch_parameters_are_checked(Perch):
