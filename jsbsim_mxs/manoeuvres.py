@@ -60,6 +60,7 @@ from typing import Any, ClassVar, TypeVar
 
 __all__ = [
     "RESERVED_NAMES", "Manoeuvre", "ManoeuvreError", "Outcome", "Param", "StepState",
+    "UnknownParameterError",
     "build_manoeuvres", "make_manoeuvre", "manoeuvre_class", "manoeuvre_params", "manoeuvre_spec",
     "param", "register_manoeuvre", "registered_manoeuvres",
 ]
@@ -69,9 +70,9 @@ __all__ = [
 class StepState:
     """What a manoeuvre sees after each agent step (SI units, radians, NED, ``z`` down).
 
-    Read fields by name, and build one by keyword (in tests): fields are added at the end as
-    the environment grows (wind will add air-relative ones). The environment builds it
-    positionally, which is measurably cheaper at ~30,000 steps/s.
+    Read fields by name, and build one by keyword (in tests): fields are added at the end, with
+    defaults, as the environment grows. The environment builds it positionally, which is
+    measurably cheaper at ~30,000 steps/s.
     """
 
     x: float  #: m forward from the start (world north)
@@ -82,6 +83,19 @@ class StepState:
     q: float  #: pitch rate, rad/s
     speed: float  #: |v_b|, the speed over the ground (inertial), m/s
     n: int  #: agent steps taken so far in this episode (1 after the first step)
+    # Air-relative body velocities and airspeed (m/s); left out, they are the ground-relative
+    # ones, as in still air.
+    u_air: float | None = None  #: body x velocity relative to the air, m/s
+    w_air: float | None = None  #: body z velocity relative to the air, m/s
+    airspeed: float | None = None  #: speed relative to the air, m/s
+
+    def __post_init__(self) -> None:
+        if self.u_air is None:
+            self.u_air = self.u
+        if self.w_air is None:
+            self.w_air = self.w
+        if self.airspeed is None:
+            self.airspeed = self.speed
 
 
 @dataclass
@@ -103,12 +117,17 @@ class ManoeuvreError(ValueError):
     """A manoeuvre that cannot be found or built; the message names the manoeuvre and key."""
 
 
+class UnknownParameterError(ManoeuvreError, TypeError):
+    """A keyword no manoeuvre takes: a ManoeuvreError, and a TypeError as Python reports an
+    unexpected keyword argument."""
+
+
 # The environment's and config's own options: a manoeuvre parameter may not take these names,
 # since parameters and options share one keyword namespace (``MXSEnv(manoeuvre=..., x_lim=...)``).
 RESERVED_NAMES = frozenset({
     "manoeuvre", "manoeuvres", "reduced_observation", "start", "airspeed", "airspeed_noise",
     "alpha_noise", "gamma_noise", "max_steps", "render_mode", "root", "wind",
-    "wind_randomisation", "air_data",
+    "wind_randomisation", "air_data", "actuator",
 })
 _NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 _META = "jsbsim_mxs"  # key of a field's metadata holding what param() declared
@@ -505,7 +524,7 @@ def make_manoeuvre(spec: str | type[Manoeuvre], *, base: Path | None = None,
     valid = _declared(cls)
     unknown = sorted(set(params) - set(valid))
     if unknown:
-        raise ManoeuvreError(
+        raise UnknownParameterError(
             f"manoeuvre {cls.name!r} does not take parameter(s) {', '.join(unknown)}; "
             f"valid parameters: {', '.join(valid) or '(none)'}")
     return cls(**params)
@@ -526,7 +545,7 @@ def build_manoeuvres(specs: Iterable[str | type[Manoeuvre]], params: Mapping[str
         if not any(key in t for t in takes.values()):
             offered = "; ".join(f"{n} takes {', '.join(sorted(t)) or 'none'}"
                                 for n, t in takes.items())
-            raise ManoeuvreError(f"{owner}: unknown parameter {key!r} ({offered})")
+            raise UnknownParameterError(f"{owner}: unknown parameter {key!r} ({offered})")
     return {n: c(**{k: v for k, v in params.items() if k in takes[n]})
             for n, c in classes.items()}
 
