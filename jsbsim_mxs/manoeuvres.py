@@ -71,8 +71,8 @@ class StepState:
     """What a manoeuvre sees after each agent step (SI units, radians, NED, ``z`` down).
 
     Read fields by name, and build one by keyword (in tests): fields are added at the end, with
-    defaults, as the environment grows. The environment builds it positionally, which is
-    measurably cheaper at ~30,000 steps/s.
+    defaults, as the environment grows. The environment builds it positionally, the cheaper
+    call at ~30,000 steps/s.
     """
 
     x: float  #: m forward from the start (world north)

@@ -14,6 +14,7 @@ import os
 import re
 import subprocess
 import sys
+import types
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
@@ -377,6 +378,14 @@ def test_train_and_evaluate_a_user_manoeuvre_through_the_cli(tmp_path):
     assert result["success_rate"] in (0.0, 0.5, 1.0)
     for name in ("output.csv", "side.png", "traces.png"):
         assert (out / "eval" / name).stat().st_size > 1000
+    # The robustness ladder flies it as it flies the published manoeuvres.
+    ladder = write(tmp_path, '[[level]]\nname = "calm"\n[[level]]\nname = "headwind"\n'
+                             "wind = { steady = { north = -3.0, down = 0.0 } }\n", "ladder.toml")
+    assert main(["robustness", str(out), "--episodes", "2", "--levels", str(ladder),
+                 "--no-progress"]) == 0
+    rob = json.loads((out / "robustness" / "robustness.json").read_text())
+    assert rob["manoeuvres"] == ["hold_level"]
+    assert [lv["manoeuvres"]["hold_level"]["episodes"] for lv in rob["levels"]] == [2, 2]
 
 
 def test_cli_reports_a_bad_user_manoeuvre_in_one_line(tmp_path, capsys):
@@ -390,6 +399,22 @@ def test_cli_reports_a_bad_user_manoeuvre_in_one_line(tmp_path, capsys):
     assert main(["train", "--config", str(write(tmp_path, USER, "ok.toml")), "--set",
                  "env.tolerance=0", "--out", str(tmp_path / "r")]) == 2
     assert "env.tolerance must be a number > 0" in capsys.readouterr().err
+
+
+def test_the_example_in_the_docs_runs():
+    text = (REPO / "docs" / "MANOEUVRE-API.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    module = types.ModuleType("doc_example")  # as if the user's own module
+    sys.modules["doc_example"] = module
+    # dont_inherit: run it as written, without this test module's __future__ import
+    exec(compile(code, "MANOEUVRE-API.md", "exec", dont_inherit=True), module.__dict__)
+    level = make_manoeuvre("level", x_end=3)
+    assert isinstance(level, module.Level) and level.x_end == 3.0
+    assert manoeuvre_spec(module.Level) == "doc_example:Level"
+    level.reset()
+    assert not level.step(st(x=2.0, z=1.5)).terminated
+    out = level.step(st(x=3.5, z=0.5))
+    assert (out.reward, out.reason, out.success) == (10.0 - 1.5, "x_end", True)
 
 
 # ---------------------------------------------------------------- the worked example

@@ -118,6 +118,24 @@ def table(rows: list[dict], args: argparse.Namespace) -> str:
     return "\n".join(lines)
 
 
+def robustness_table(rows: list[dict]) -> str:
+    """Success per level of `jsbsim-mxs robustness` (RUN/robustness/robustness.json), if every
+    seed has one; else ""."""
+    found = [r["run"] / "robustness" / "robustness.json" for r in rows]
+    if not all(p.is_file() for p in found):
+        return ""
+    results = [json.loads(p.read_text()) for p in found]
+    lines = ["| level | " + " | ".join(f"seed {r['seed']}" for r in rows) + " |",
+             "| --- |" + " --- |" * len(rows)]
+    for i, level in enumerate(results[0]["levels"]):
+        cells = []
+        for res in results:
+            m = res["levels"][i]["manoeuvres"]["perch"]
+            cells.append(f"{m['successes']}/{m['episodes']}")
+        lines.append(f"| {level['name']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=Path)
@@ -138,6 +156,10 @@ def main() -> None:
     rows = sorted((row(run, args) for run in runs), key=lambda r: r["seed"])
     best = max(rows, key=lambda r: (r["success"], r["wins"], r["episode"]))
     text = table(rows, args)
+    rob = robustness_table(rows)
+    if rob:
+        text += ("\n\nThe robustness ladder (`jsbsim-mxs robustness RUN`, default ladder, 50 "
+                 "seeded episodes per level), perches per level:\n\n" + rob)
     text += (f"\n\nBest seed: {best['seed']} (figures below). Noisy starts: airspeed 15 ± "
              f"{args.airspeed_noise:g} m/s and flight path ± {args.gamma_noise:g} rad, "
              f"uniform, seeds 0..{args.episodes - 1}, deterministic policy.\n"
