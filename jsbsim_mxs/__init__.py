@@ -10,12 +10,35 @@ Importing the package registers with Gymnasium:
   spaces.
 
 All have `max_episode_steps` = the env's own step limit (1000 = 10 s).
+
+It also registers the four published manoeuvres with the manoeuvre API
+(`jsbsim_mxs.manoeuvres`, docs/MANOEUVRE-API.md).
 """
 
 __version__ = "0.1.0"
 
+from . import rewards  # noqa: F401 - registers the published four
+from .manoeuvres import (
+    Manoeuvre,
+    ManoeuvreError,
+    Outcome,
+    StepState,
+    make_manoeuvre,
+    manoeuvre_class,
+    manoeuvre_params,
+    param,
+    register_manoeuvre,
+    registered_manoeuvres,
+)
+
 MANOEUVRE_IDS = {"descent": "Descent", "hover": "Hover", "turnaround": "Turnaround",
                  "climb": "Climb"}
+
+__all__ = [
+    "Manoeuvre", "ManoeuvreError", "Outcome", "StepState", "__version__", "make_manoeuvre",
+    "manoeuvre_class", "manoeuvre_params", "param", "register_manoeuvre",
+    "registered_manoeuvres",
+]
 
 
 def _register() -> None:

@@ -25,6 +25,7 @@ EPILOG = """examples:
   jsbsim-mxs robustness runs/NAME    success and reward over a ladder of wind and start noise
   jsbsim-mxs export runs/NAME --out exported/NAME   ONNX, numpy and C controller
   jsbsim-mxs evaluate runs/NAME --policy exported/NAME   fly the export, no torch
+  jsbsim-mxs manoeuvres examples/perch.py:Perch   a manoeuvre's parameters
 """
 
 
@@ -190,6 +191,18 @@ def cmd_export(args: argparse.Namespace) -> int:
     print(f"exporting {args.run} as {', '.join(formats)} + policy.json (checked against SB3)")
     files = export_run(Path(args.run), out, formats)
     print(f"wrote {out}: " + ", ".join(f"{name} ({sha[:12]})" for name, sha in files.items()))
+
+
+def cmd_manoeuvres(args: argparse.Namespace) -> int:
+    from . import manoeuvres as api
+
+    for spec in args.spec or api.registered_manoeuvres():
+        cls = api.manoeuvre_class(spec)
+        print(f"{cls.name}  ({api.manoeuvre_spec(cls)})")
+        for p in api.manoeuvre_params(cls).values():
+            note = "" if p.settable else " (not settable in env or config)"
+            doc = f" — {p.doc}" if p.doc else ""
+            print(f"  {p.name} = {p.default!r}: {p.what}{doc}{note}")
     return 0
 
 
@@ -266,6 +279,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated subset of onnx,npz,c (default all; policy.json always)")
     x.set_defaults(func=cmd_export)
 
+    m = sub.add_parser("manoeuvres", help="list manoeuvres and their parameters",
+                       description="The registered manoeuvres (or those named) with each "
+                                   "parameter's default, type and bounds.")
+    m.add_argument("spec", nargs="*",
+                   help="names, package.module:Class or file.py:Class (default: all registered)")
+    m.set_defaults(func=cmd_manoeuvres)
+
     from .train_cli import add_training_commands
 
     add_training_commands(sub)
@@ -279,6 +299,7 @@ def main(argv: list[str] | None = None) -> int:
     from .config import ConfigError
     from .export import ExportError
     from .files import OutputError
+    from .manoeuvres import ManoeuvreError
     from .policy import PolicyError
     from .replay import ReplayError
     from .runs import RunError
@@ -288,7 +309,7 @@ def main(argv: list[str] | None = None) -> int:
 
     expected: tuple[type[BaseException], ...] = (
         FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError,
-        ConfigError, RunError, OutputError, ExportError, PolicyError)
+        ConfigError, RunError, OutputError, ExportError, PolicyError, ManoeuvreError)
     try:
         return int(args.func(args) or 0)
     except expected as exc:

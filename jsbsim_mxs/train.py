@@ -77,6 +77,26 @@ def _versions() -> dict[str, str | None]:
     return out
 
 
+def _manoeuvre_sources(cfg: RunConfig) -> dict[str, dict[str, str | None]]:
+    """Each manoeuvre's spec and the sha256 of its source file: a run records which reward it
+    was trained on, user manoeuvres included."""
+    import hashlib
+    import inspect
+
+    from .manoeuvres import manoeuvre_class
+
+    out: dict[str, dict[str, str | None]] = {}
+    for spec in cfg.env["manoeuvres"] or (cfg.env["manoeuvre"],):
+        cls = manoeuvre_class(spec)
+        try:
+            path = inspect.getsourcefile(cls)
+            digest = hashlib.sha256(Path(path).read_bytes()).hexdigest() if path else None
+        except (TypeError, OSError):
+            path = digest = None
+        out[cls.name] = {"spec": spec, "source": path, "source_sha256": digest}
+    return out
+
+
 def _now() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%S%z")
 
@@ -491,6 +511,7 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
             "timesteps_planned": total, "rollout_steps": rollout_steps(cfg),
             "n_envs": int(cfg.train["n_envs"]), "versions": _versions(), **_git_state(),
             "fits_sha256": load_fits().sha256, "config": runs.CONFIG, "started": _now(),
+            "manoeuvres": _manoeuvre_sources(cfg),
             "status": "running", "timesteps_done": 0, "wall_time_s": 0.0, "steps_per_s": None,
             "best": None, "last_checkpoint": None, "pid": os.getpid(),
             "host": socket.gethostname(), "heartbeat": _now(),
