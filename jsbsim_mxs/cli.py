@@ -21,6 +21,7 @@ EPILOG = """examples:
   jsbsim-mxs train --preset E          train the paper's climb agent (run E)
   jsbsim-mxs evaluate runs/NAME        fly it again, write CSV, summary and figures
   jsbsim-mxs link runs/G --sequence descent,hover
+  jsbsim-mxs sweep jsbsim_mxs/sweeps/E.toml   seeds x settings on Ray Tune, resumable
 """
 
 
@@ -203,6 +204,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .train_cli import add_training_commands
 
     add_training_commands(sub)
+    from .sweep_cli import add_sweep_command
+
+    add_sweep_command(sub)
     return p
 
 
@@ -211,13 +215,14 @@ def main(argv: list[str] | None = None) -> int:
     from .config import ConfigError
     from .replay import ReplayError
     from .sim import SimulationError
+    from .sweep import SweepError
     from .train import RunError
     from .trajectory import TrajectoryError
     from .trim import TrimError
 
     expected: tuple[type[BaseException], ...] = (
         FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError,
-        ConfigError, RunError)
+        ConfigError, RunError, SweepError)
     try:
         return int(args.func(args) or 0)
     except expected as exc:

@@ -67,6 +67,7 @@ def fly_episode(model: Any, env: Any, *, seed: int | None = 0, deterministic: bo
     summary = {
         "manoeuvre": info["manoeuvre"], "steps": n, "end_reason": info["end_reason"],
         "terminated": bool(terminated), "diverged": bool(info["diverged"]),
+        "success": bool(info["success"]),
         "terminal_reward": float(cols["reward"][-1]), "episode_reward": float(total),
         "final_state": {**last, "pitch_deg": math.degrees(cols["pitch"][-1]),
                         "alpha_deg": math.degrees(cols["alpha"][-1]),

@@ -1,0 +1,220 @@
+"""Sweeps: bad files fail before Ray starts; a real sweep on local Ray, re-run, Ctrl-C, resume."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from jsbsim_mxs import sweep_run
+from jsbsim_mxs.cli import main
+from jsbsim_mxs.sweep import FINISHED, INTERRUPTED, UNEVALUATED, load_sweep, trial_state
+
+HAVE_RAY = sweep_run.ray_available()
+needs_ray = pytest.mark.skipif(not HAVE_RAY, reason="ray[tune] is not installed")
+
+# Two configurations x two seeds, a few thousand steps each; rollouts of 256 steps.
+TINY = """
+description = "test sweep"
+presets = ["E"]
+seeds = [0, 1]
+
+[set]
+"train.timesteps" = {steps}
+"train.checkpoint_every" = {every}
+"ppo.n_steps" = 256
+"ppo.batch_size" = 64
+
+[search]
+method = "grid"
+
+[search.space]
+"ppo.learning_rate" = [3e-4, 1e-3]
+"""
+
+
+def _write(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+BAD = {
+    "unknown top key": ('presets = ["E"]\nseed = 3\n', "unknown key seed"),
+    "unknown preset": ('presets = ["Z"]\n', "unknown preset 'Z'"),
+    "unknown config key": ('presets = ["E"]\n[search.space]\n"ppo.lerning_rate" = [1e-3]\n',
+                           "unknown key ppo.lerning_rate"),
+    "bad config value": ('presets = ["E"]\n[search.space]\n"ppo.n_steps" = [512, 1.5]\n',
+                         "ppo.n_steps must be an integer >= 2, got 1.5"),
+    "unknown fixed key": ('presets = ["E"]\n[set]\n"train.stepz" = 5\n', "unknown key train.stepz"),
+    "bad range": ('presets = ["E"]\n[search]\nmethod = "random"\nsamples = 2\n[search.space]\n'
+                  '"ppo.ent_coef" = { uniform = [0.1, 0.01] }\n', "low must be below high"),
+    "range out of bounds": ('presets = ["E"]\n[search]\nmethod = "random"\nsamples = 2\n'
+                            '[search.space]\n"ppo.gae_lambda" = { uniform = [0.9, 1.5] }\n',
+                            "ppo.gae_lambda must be a number in [0, 1], got 1.5"),
+    "log range from zero": ('presets = ["E"]\n[search]\nmethod = "random"\nsamples = 2\n'
+                            '[search.space]\n"ppo.learning_rate" = { loguniform = [0, 1e-3] }\n',
+                            "low must be > 0"),
+    "grid with a range": ('presets = ["E"]\n[search.space]\n'
+                          '"ppo.ent_coef" = { uniform = [0.0, 0.01] }\n', "a grid takes a list"),
+    "unknown distribution": ('presets = ["E"]\n[search]\nmethod = "random"\nsamples = 2\n'
+                             '[search.space]\n"ppo.ent_coef" = { normal = [0.0, 0.01] }\n',
+                             "unknown distribution 'normal'"),
+    "seed searched": ('presets = ["E"]\n[search.space]\n"train.seed" = [1, 2]\n',
+                      "train.seed is set by the sweep's seeds"),
+    "budget exceeded": ('presets = ["E", "A"]\nseeds = 5\n[search]\nmax_trials = 10\n'
+                        '[search.space]\n"ppo.n_epochs" = [5, 10]\n', "over search.max_trials"),
+    "optuna on two runs": ('presets = ["E", "A"]\n[search]\nmethod = "optuna"\nsamples = 4\n'
+                           '[search.space]\n"ppo.n_epochs" = { randint = [5, 10] }\n',
+                           "exactly one preset"),
+    "random without samples": ('presets = ["E"]\n[search]\nmethod = "random"\n[search.space]\n'
+                               '"ppo.n_epochs" = [5, 10]\n', "search.samples"),
+    "grace beyond budget": ('presets = ["E"]\n[early_stopping]\ngrace_steps = 600_000\n'
+                            '[search.space]\n"ppo.n_epochs" = [5, 10]\n', "grace_steps"),
+    "invalid toml": ('presets = ["E"\n', "invalid TOML"),
+    "missing config file": ('configs = ["nowhere.toml"]\n', "cannot read file"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_sweep_file_is_one_line_error_before_ray(case: str, tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch,
+                                                     capsys: pytest.CaptureFixture) -> None:
+    def no_ray(*args: object, **kwargs: object) -> int:
+        raise AssertionError("Ray would have started")
+
+    monkeypatch.setattr(sweep_run, "run_sweep", no_ray)
+    text, expected = BAD[case]
+    path = _write(tmp_path, text)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert expected in err, err
+    assert str(path) in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_without_ray_says_how_to_get_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                        capsys: pytest.CaptureFixture) -> None:
+    monkeypatch.setattr(sweep_run, "ray_available", lambda: False)
+    path = _write(tmp_path, TINY.format(steps=1024, every=512))
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'jsbsim-mxs[sweep]'" in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_grid_and_random_trials_are_stable(tmp_path: Path) -> None:
+    grid = load_sweep(_write(tmp_path, TINY.format(steps=1024, every=512)))
+    names = [t.name for t in grid.trials()]
+    assert len(names) == 4 and len(set(names)) == 4
+    assert names == [t.name for t in load_sweep(grid.path).trials()]
+    # The same settings written another way are the same trial.
+    text = TINY.format(steps=1024, every=512).replace("3e-4", "0.0003")
+    other = _write(tmp_path, text, "other.toml")
+    assert [t.name for t in load_sweep(other).trials()] == names
+    rnd = _write(tmp_path, 'presets = ["E"]\nseeds = 2\n[search]\nmethod = "random"\n'
+                           'samples = 3\nseed = 7\n[search.space]\n'
+                           '"ppo.learning_rate" = { loguniform = [1e-4, 1e-3] }\n'
+                           '"ppo.n_epochs" = { randint = [5, 20] }\n', "random.toml")
+    trials = load_sweep(rnd).trials()
+    assert len(trials) == 6 and [t.name for t in trials] == [t.name for t in
+                                                            load_sweep(rnd).trials()]
+    for t in trials:
+        assert 1e-4 <= t.values["ppo.learning_rate"] <= 1e-3
+        assert 5 <= t.values["ppo.n_epochs"] <= 20
+        assert t.config.ppo["learning_rate"] == t.values["ppo.learning_rate"]
+
+
+def _mtimes(folder: Path) -> dict[str, float]:
+    return {p.name: (p / "model.zip").stat().st_mtime for p in (folder / "trials").iterdir()}
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    if not HAVE_RAY:
+        pytest.skip("ray[tune] is not installed")
+    tmp = tmp_path_factory.mktemp("sweep")
+    path = _write(tmp, TINY.format(steps=1024, every=512))
+    out = tmp / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--cpus", "2"]) == 0
+    return path, out
+
+
+@needs_ray
+def test_sweep_writes_run_folders_and_results(swept: tuple[Path, Path]) -> None:
+    _, out = swept
+    trials = sorted((out / "trials").iterdir())
+    assert len(trials) == 4
+    for t in trials:
+        assert trial_state(t) == FINISHED
+        meta = json.loads((t / "metadata.json").read_text())
+        assert meta["timesteps_done"] == 1024
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert len(rows) == 4
+    assert sorted({r["ppo.learning_rate"] for r in rows}) == ["0.0003", "0.001"]
+    assert sorted(r["seed"] for r in rows) == ["0", "0", "1", "1"]
+    for r in rows:
+        assert r["state"] == "finished" and r["end_reason"] and float(r["steps_per_s"]) > 0
+        assert r["success"] in ("0.0", "1.0")
+    summary = (out / "summary.md").read_text()
+    assert summary.count("| E |") == 2 and "ppo.learning_rate = 0.001" in summary
+    for fig in ("learning_curves.png", "final_rewards.png"):
+        assert (out / "figures" / fig).stat().st_size > 5_000
+
+
+@needs_ray
+def test_rerun_keeps_finished_trials_and_report_is_regenerable(
+        swept: tuple[Path, Path], capsys: pytest.CaptureFixture) -> None:
+    path, out = swept
+    before = _mtimes(out)
+    files = {n: (out / n).read_bytes() for n in ("trials.csv", "summary.md",
+                                                 "figures/learning_curves.png",
+                                                 "figures/final_rewards.png")}
+    capsys.readouterr()
+    assert main(["sweep", str(path), "--out", str(out)]) == 0
+    assert "nothing to do" in capsys.readouterr().out
+    assert _mtimes(out) == before
+    assert main(["sweep", str(path), "--out", str(out), "--report"]) == 0
+    assert {n: (out / n).read_bytes() for n in files} == files
+
+
+@needs_ray
+def test_ctrl_c_checkpoints_every_trial_and_the_same_command_resumes(tmp_path: Path) -> None:
+    path = _write(tmp_path, TINY.format(steps=4096, every=1024))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "jsbsim_mxs.cli", "sweep", str(path), "--out", str(out),
+           "--cpus", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])})
+    deadline = time.monotonic() + 90
+    while sum(json.loads(m.read_text() or "{}").get("status") == "running"
+              for m in (out / "trials").glob("*/metadata.json")) < 2:  # two trials training
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[0]
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    log = proc.communicate(timeout=60)[0]
+    assert proc.returncode == 130, log
+    assert "run the same command again" in log
+    states = {t.name: trial_state(t) for t in (out / "trials").iterdir()}
+    interrupted = [n for n, s in states.items() if s == INTERRUPTED]
+    assert interrupted or UNEVALUATED in states.values(), states
+    for name in interrupted:  # stopped by the sweep, not killed: metadata says so
+        meta = json.loads((out / "trials" / name / "metadata.json").read_text())
+        assert meta["status"] == "interrupted"
+
+    assert main(["sweep", str(path), "--out", str(out), "--cpus", "2"]) == 0
+    for t in (out / "trials").iterdir():
+        assert trial_state(t) == FINISHED
+        meta = json.loads((t / "metadata.json").read_text())
+        assert meta["timesteps_done"] == 4096
+        if t.name in interrupted:
+            assert meta["resumed_from"].startswith("ckpt_")
+    assert len(list(csv.DictReader((out / "trials.csv").open()))) == 4
