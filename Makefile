@@ -1,5 +1,6 @@
 # Two commands do it all on a fresh machine:
-#   make run    create .venv, install, check the aircraft, train the climb agent (run E)
+#   make run    create .venv, install (with the sweep extra: Ray Tune, Optuna), check the
+#               aircraft, train the climb agent (run E)
 #   make test   run the test suite
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -14,7 +15,7 @@ setup: $(VENV)/.installed
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install "$(TORCH_SPEC)"
-	$(PY) -m pip install -e ".[test]"
+	$(PY) -m pip install -e ".[test,sweep]"
 	touch $@
 
 run: setup

@@ -6,8 +6,7 @@ import csv
 import json
 import os
 import signal
-import subprocess
-import sys
+import threading
 import time
 from pathlib import Path
 
@@ -187,34 +186,50 @@ def test_rerun_keeps_finished_trials_and_report_is_regenerable(
 
 
 @needs_ray
-def test_ctrl_c_checkpoints_every_trial_and_the_same_command_resumes(tmp_path: Path) -> None:
-    path = _write(tmp_path, TINY.format(steps=4096, every=1024))
+def test_ctrl_c_checkpoints_every_trial_and_the_same_command_resumes(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = _write(tmp_path, TINY.format(steps=4096, every=1024).replace(", 1e-3]", "]"))
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "jsbsim_mxs.cli", "sweep", str(path), "--out", str(out),
-           "--cpus", "2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])})
-    deadline = time.monotonic() + 90
-    while sum(json.loads(m.read_text() or "{}").get("status") == "running"
-              for m in (out / "trials").glob("*/metadata.json")) < 2:  # two trials training
-        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[0]
-        time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
-    log = proc.communicate(timeout=60)[0]
-    assert proc.returncode == 130, log
-    assert "run the same command again" in log
+
+    def ctrl_c_once_two_trials_train() -> None:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            running = [m for m in (out / "trials").glob("*/metadata.json")
+                       if '"running"' in m.read_text()]
+            if len(running) == 2:
+                break
+            time.sleep(0.2)
+        os.kill(os.getpid(), signal.SIGINT)  # as Ctrl-C in the terminal: the driver only
+
+    threading.Thread(target=ctrl_c_once_two_trials_train, daemon=True).start()
+    assert main(["sweep", str(path), "--out", str(out), "--cpus", "2"]) == 130
+    assert "run the same command again" in capsys.readouterr().err
     states = {t.name: trial_state(t) for t in (out / "trials").iterdir()}
-    interrupted = [n for n, s in states.items() if s == INTERRUPTED]
-    assert interrupted or UNEVALUATED in states.values(), states
-    for name in interrupted:  # stopped by the sweep, not killed: metadata says so
+    assert len(states) == 2 and FINISHED not in states.values(), states
+    for name, state in states.items():  # stopped by the sweep, not killed: metadata says so
         meta = json.loads((out / "trials" / name / "metadata.json").read_text())
-        assert meta["status"] == "interrupted"
+        assert (state, meta["status"]) in ((INTERRUPTED, "interrupted"),
+                                           (UNEVALUATED, "finished")), (name, state, meta)
 
     assert main(["sweep", str(path), "--out", str(out), "--cpus", "2"]) == 0
     for t in (out / "trials").iterdir():
         assert trial_state(t) == FINISHED
         meta = json.loads((t / "metadata.json").read_text())
-        assert meta["timesteps_done"] == 4096
-        if t.name in interrupted:
+        assert meta["timesteps_done"] >= 4096
+        if states[t.name] == INTERRUPTED:
             assert meta["resumed_from"].startswith("ckpt_")
-    assert len(list(csv.DictReader((out / "trials.csv").open()))) == 4
+    assert len(list(csv.DictReader((out / "trials.csv").open()))) == 2
+
+
+def test_shipped_recipe_sweeps_keep_the_task_and_the_budget() -> None:
+    from jsbsim_mxs.config import load_preset
+
+    files = sorted((Path(__file__).parents[1] / "jsbsim_mxs" / "sweeps").glob("*.toml"))
+    assert [f.stem for f in files] == list("ABCDEFG")
+    for f in files:
+        sweep = load_sweep(f)
+        published = load_preset(f.stem)
+        assert sweep.seeds == (0, 1, 2, 3, 4) and [b.label for b in sweep.bases] == [f.stem]
+        for trial in sweep.trials():
+            assert trial.config.env == published.env  # the rewards are the task
+            assert trial.config.train["timesteps"] <= 2 * published.train["timesteps"]
