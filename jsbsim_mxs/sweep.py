@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .config import PRESETS, ConfigError, RunConfig, load_config, load_preset
+from .config import PRESETS, ConfigError, RunConfig, load_config, load_preset, preset_path
 
 METHODS = ("grid", "random", "optuna")
 METRICS = ("terminal_reward", "success")
@@ -276,9 +276,11 @@ def _bases(raw: Mapping[str, Any], folder: Path, fixed: dict[str, Any], where: s
     if not presets and not configs:
         fail("give the runs to sweep: presets = [...] and/or configs = [...]")
     for name in presets:
-        if name.upper() not in PRESETS:
-            fail(f"presets: unknown preset {name!r}; valid presets: {', '.join(PRESETS)}")
-        bases.append(Base(name.upper(), ("--preset", name.upper()), load_preset(name)))
+        try:
+            canonical = preset_path(name).stem
+        except ConfigError as exc:
+            raise SweepError(f"{where}: presets: {exc}") from None
+        bases.append(Base(canonical, ("--preset", canonical), load_preset(canonical)))
     for name in configs:
         path = (folder / name).resolve()
         try:

@@ -1,10 +1,11 @@
 """Run a sweep on Ray Tune: each trial an ordinary `jsbsim-mxs train` into its run folder.
 
-Why a subprocess per trial: the trial is then exactly what a user would have trained (same CLI,
-same run folder, same resume), and it can always save a checkpoint when it is stopped. Ray runs
-a Tune function in a thread it never interrupts, and stops a trial (ASHA, Ctrl-C, a crash) by
-ending the worker process; the trainer child is started with the parent-death signal set to
-SIGINT, so whatever ends its worker, it saves a checkpoint and exits, as on Ctrl-C.
+Why a child process per trial: the trial is then exactly what a user would have trained (same
+CLI, same run folder, same resume), and it can always save a checkpoint when it is stopped. The
+Tune trainable (:func:`_trainable_class`) waits on its trainer and hands each new evaluation to
+Tune; when Tune ends a trial (ASHA, the end of the sweep) its ``cleanup`` sends the trainer
+SIGINT, so it checkpoints as on Ctrl-C. Should the worker die instead, the parent-death signal
+(SIGINT too, set by :mod:`jsbsim_mxs.sweep_child`) does the same.
 
 Bookkeeping is the sweep folder, not Tune's experiment state: before Ray starts, every trial
 folder is looked at (:func:`jsbsim_mxs.sweep.trial_state`); finished and early-stopped trials are
@@ -20,7 +21,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import ctypes
 import json
 import os
 import shutil
@@ -65,14 +65,6 @@ def ray_available() -> bool:
 
 
 # --- inside a Ray worker: one trial ---------------------------------------------------------
-
-
-def _die_with_parent() -> None:  # runs in the child between fork and exec
-    with contextlib.suppress(OSError, AttributeError):
-        # Ray's worker threads block SIGINT, and the mask survives fork and exec: the trainer
-        # would never see its KeyboardInterrupt.
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT])
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGINT)  # PR_SET_PDEATHSIG
 
 
 def evaluate_policy(path: Path, cfg: Any) -> dict[str, float]:
@@ -128,8 +120,11 @@ class _Watcher:
             m = CHECKPOINT_RE.search(p.name)
             if m and int(m.group(1)) not in self.done:
                 found.append((int(m.group(1)), p))
-        # Only the newest: an evaluation must not fall behind the training it watches.
-        found = sorted(found)[-1:]
+        # Only the newest: an evaluation must not fall behind the training it watches, and
+        # the metric goes to Tune in step order.
+        found = sorted(found)
+        self.done.update(steps for steps, _ in found[:-1])
+        found = found[-1:]
         if final and (self.folder / "model.zip").is_file():
             # The last point is the final model, which a checkpoint of the same step count taken
             # before the last update is not.
@@ -153,87 +148,144 @@ class _Watcher:
         return rows
 
 
-def run_trial(trial: Trial, folder: Path, fixed: dict[str, Any], out: Path,
-              report: Any) -> str:
-    """Train (or resume) one trial in a child process, reporting evaluations through
-    ``report(dict)``; returns the trial folder's state afterwards."""
-    stop = out / STOP_FILE
-    if stop.exists():
-        return trial_state(folder)
-    state = trial_state(folder)
-    if state in (FINISHED, STOPPED):
-        for row in read_curve(folder)[-1:]:
-            report(row)
-        return state
-    if state == PENDING and folder.exists():
-        shutil.rmtree(folder)  # a start that never reached a checkpoint: begin again
-    if state == UNEVALUATED:
-        argv = ["evaluate", str(folder), "--episodes",
-                str(trial.config.train["eval_episodes"] or 1)]
-    elif state == INTERRUPTED:
-        argv = ["train", "--no-progress", "--resume", str(folder)]
-    else:
-        argv = trial.argv(folder, fixed)
-    logs = out / "logs"
-    logs.mkdir(exist_ok=True)
-    log_path = logs / f"{trial.name}.log"
-    watcher = _Watcher(folder, trial.config)
-    env = {**os.environ, "JSBSIM_MXS_TORCH_THREADS": "1"}
-    with log_path.open("a") as log:
-        log.write(f"$ jsbsim-mxs {' '.join(argv)}\n")
-        log.flush()
-        proc = subprocess.Popen([sys.executable, "-m", "jsbsim_mxs.cli", *argv], stdout=log,
-                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
-                                cwd=out, preexec_fn=_die_with_parent)
+class TrialProcess:
+    """One trial's trainer: a `jsbsim-mxs train` (or `--resume`, or `evaluate`) child process,
+    and the evaluations it has made so far."""
+
+    def __init__(self, trial: Trial, out: Path, fixed: dict[str, Any]) -> None:
+        self.trial, self.out = trial, out
+        self.folder = trials_folder(out) / trial.name
+        self.stop_file = out / STOP_FILE
+        self.proc: subprocess.Popen | None = None
+        self.log_path = out / "logs" / f"{trial.name}.log"
+        self.watcher = _Watcher(self.folder, trial.config)
+        state = trial_state(self.folder)
+        self.rows = read_curve(self.folder)[-1:] if state in (FINISHED, STOPPED) else []
+        if state in (FINISHED, STOPPED) or self.stop_file.exists():
+            return
+        if state == PENDING and self.folder.exists():
+            shutil.rmtree(self.folder)  # a start that never reached a checkpoint: begin again
+        if state == UNEVALUATED:
+            argv = ["evaluate", str(self.folder), "--episodes",
+                    str(trial.config.train["eval_episodes"] or 1)]
+        elif state == INTERRUPTED:
+            argv = ["train", "--no-progress", "--resume", str(self.folder)]
+        else:
+            argv = trial.argv(self.folder, fixed)
+        self.log_path.parent.mkdir(exist_ok=True)
+        with self.log_path.open("a") as log:
+            log.write(f"$ jsbsim-mxs {' '.join(argv)}\n")
+            log.flush()
+            # A session of its own keeps the trainer out of a kill of the worker's process
+            # group; sweep_child makes SIGINT reach it, also when the worker dies.
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "jsbsim_mxs.sweep_child", *argv], stdout=log,
+                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=out,
+                env={**os.environ, "JSBSIM_MXS_TORCH_THREADS": "1"}, start_new_session=True)
+
+    def next_rows(self) -> tuple[list[dict[str, float]], bool]:
+        """Wait for new evaluations or the end; returns (rows, ended)."""
         while True:
+            if self.proc is None:
+                return self.rows, True
             try:
-                code = proc.wait(timeout=_POLL_S)
-                break
+                code = self.proc.wait(timeout=_POLL_S)
             except subprocess.TimeoutExpired:
-                pass
-            if stop.exists():
-                proc.send_signal(signal.SIGINT)
-                proc.wait()
-                return trial_state(folder)
-            for row in watcher.new_rows():
-                report(row)
-    if code != 0:
-        tail = log_path.read_text().strip().splitlines()[-1:] or ["(no output)"]
-        raise RuntimeError(f"{trial.name}: training exited with {code}: {tail[0]} "
-                           f"(log: {log_path})")
-    for row in watcher.new_rows(final=True):
-        report(row)
-    return trial_state(folder)
+                code = None
+            if code is None and self.stop_file.exists():
+                self.stop()
+                return [], True
+            if code is not None:
+                self.proc = None
+                if code != 0:
+                    lines = self.log_path.read_text().strip().splitlines()
+                    raise RuntimeError(f"{self.trial.name}: `jsbsim-mxs` exited with {code}: "
+                                       f"{(lines or ['(no output)'])[-1]} (log: {self.log_path})")
+                self.rows = self.watcher.new_rows(final=True)
+                return self.rows, True
+            rows = self.watcher.new_rows()
+            if rows:
+                return rows, False
+
+    def stop(self) -> None:
+        """Ctrl-C for the trainer: it saves a checkpoint and exits."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=300)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+        self.proc = None
 
 
 def _trial_name(sweep: Sweep, config: dict[str, Any]) -> str:
+    return _trial_of(sweep, config, {}).name
+
+
+def _trial_of(sweep: Sweep, config: dict[str, Any], planned: dict[str, Trial]) -> Trial:
     if "trial" in config:
-        return str(config["trial"])
+        name = str(config["trial"])
+        if name in planned:
+            return planned[name]
+        return Trial(sweep.bases[0], {}, 0, sweep.bases[0].config, "", name)  # a name only
     from ray.tune.search.repeater import TRIAL_INDEX
 
-    keys = list(sweep.space)
-    values = {k: config[f"p{i}"] for i, k in enumerate(keys)}
-    return make_trial(sweep, sweep.bases[0], values, sweep.seeds[config[TRIAL_INDEX]]).name
+    values = {k: config[f"p{i}"] for i, k in enumerate(sweep.space)}
+    return make_trial(sweep, sweep.bases[0], values, sweep.seeds[config[TRIAL_INDEX]])
 
 
-def _trainable(config: dict[str, Any], sweep: Sweep, out: Path,
-               planned: dict[str, Trial]) -> None:
+def _trainable_class():
+    """A Tune class trainable: each step returns the trainer's next evaluations; ``cleanup``,
+    which Tune calls whenever it ends a trial (ASHA, the end of the sweep), stops the trainer
+    with a checkpoint first."""
     from ray import tune
 
-    name = _trial_name(sweep, config)
-    if name in planned:
-        trial = planned[name]
-    else:  # an Optuna suggestion
-        from ray.tune.search.repeater import TRIAL_INDEX
+    class SweepTrial(tune.Trainable):
+        def setup(self, config: dict[str, Any], sweep: Sweep, out: Path,
+                  planned: dict[str, Trial]) -> None:
+            # Ray runs workers at niceness 15; this one watches and evaluates the sweep's own
+            # work, so it runs at the priority of the command that started the sweep.
+            with contextlib.suppress(OSError, ValueError, KeyError):
+                os.setpriority(os.PRIO_PROCESS, 0, int(os.environ["JSBSIM_MXS_SWEEP_NICE"]))
+            self.context = (sweep, out, planned)
+            self._begin(config)
 
-        values = {k: config[f"p{i}"] for i, k in enumerate(sweep.space)}
-        trial = make_trial(sweep, sweep.bases[0], values, sweep.seeds[config[TRIAL_INDEX]])
-    planned_steps = float(trial.config.train["timesteps"])
+        def _begin(self, config: dict[str, Any]) -> None:
+            sweep, out, planned = self.context
+            self.trial = _trial_of(sweep, config, planned)
+            self.child = TrialProcess(self.trial, out, sweep.fixed)
+            self.last: dict[str, Any] = {}
+            self.queue: list[dict[str, float]] = []
+            self.ended = False
 
-    def report(row: dict[str, float]) -> None:
-        tune.report({**row, "planned_timesteps": planned_steps, "trial_name": trial.name})
+        def step(self) -> dict[str, Any]:
+            if not self.queue and not self.ended:
+                rows, self.ended = self.child.next_rows()
+                self.queue = list(rows)
+            if self.queue:
+                self.last = {**self.queue.pop(0),
+                             "planned_timesteps": float(self.trial.config.train["timesteps"]),
+                             "trial_name": self.trial.name}
+            return {**self.last, "done": self.ended and not self.queue}
 
-    run_trial(trial, trials_folder(out) / trial.name, sweep.fixed, out, report)
+        def reset_config(self, new_config: dict[str, Any]) -> bool:
+            """The next trial in this worker (saves starting one): the last one is stopped
+            as in ``cleanup``."""
+            self.child.stop()
+            self._begin(new_config)
+            return True
+
+        def cleanup(self) -> None:
+            self.child.stop()
+
+        # The run folder holds the real checkpoints; Tune keeps none of its own.
+        def save_checkpoint(self, checkpoint_dir: str) -> dict[str, Any]:
+            return {}
+
+        def load_checkpoint(self, checkpoint: Any) -> None:
+            pass
+
+    return SweepTrial
 
 
 # --- the driver -----------------------------------------------------------------------------
@@ -242,8 +294,8 @@ def _trainable(config: dict[str, Any], sweep: Sweep, out: Path,
 class _Progress:
     """One line per change: trials done / running / pending / failed and the best so far."""
 
-    def __init__(self, total: int, done: int, metric: str, mode: str) -> None:
-        self.total, self.done, self.metric, self.mode = total, done, metric, mode
+    def __init__(self, total: int, done: set[str], metric: str, mode: str) -> None:
+        self.total, self.done, self.metric, self.mode = total, set(done), metric, mode
         self.running: set[str] = set()
         self.failed: set[str] = set()
         self.best: tuple[float, str] | None = None
@@ -256,11 +308,11 @@ class _Progress:
             self.best = (value, name)
 
     def show(self) -> None:
-        pending = self.total - self.done - len(self.running) - len(self.failed)
+        pending = self.total - len(self.done) - len(self.running) - len(self.failed)
         best = "" if self.best is None else \
             f"; best {self.metric} {self.best[0]:.3f} ({self.best[1]})"
         failed = f", {len(self.failed)} failed" if self.failed else ""
-        line = (f"trials: {self.done} done, {len(self.running)} running, {max(pending, 0)} "
+        line = (f"trials: {len(self.done)} done, {len(self.running)} running, {max(pending, 0)} "
                 f"pending{failed}{best}")
         if line != self.last:
             minutes = (time.monotonic() - self.t0) / 60
@@ -287,13 +339,15 @@ def _callback(progress: _Progress, out: Path, sweep: Sweep):
             folder = trials_folder(out) / name
             last = trial.last_result or {}
             stopping = (out / STOP_FILE).exists()
-            if not stopping and not last.get("done", True) and folder.is_dir():
+            short = last.get("timesteps", 0) < last.get("planned_timesteps", 0)
+            if (not stopping and short and folder.is_dir()
+                    and trial_state(folder) != FINISHED):
                 # The scheduler stopped it: keep it as it is, never to be run again.
                 record = {"by": "asha", "timesteps": last.get("timesteps"),
                           sweep.metric: last.get(sweep.metric)}
                 _write_json(folder / EARLY_STOPPED_FILE, record)
             if not stopping:
-                progress.done += 1
+                progress.done.add(name)
             progress.show()
 
         def on_trial_error(self, iteration, trials, trial, **info):
@@ -356,15 +410,17 @@ def _fit(sweep: Sweep, out: Path, progress: _Progress, *, names: list[str] | Non
     from ray import tune
 
     trainable = tune.with_resources(
-        tune.with_parameters(_trainable, sweep=sweep, out=out, planned=planned),
+        tune.with_parameters(_trainable_class(), sweep=sweep, out=out, planned=planned),
         {"cpu": sweep.cpus_per_trial})
     scheduler, search_alg = None, None
     if sweep.early_stopping and optuna is None:
         from ray.tune.schedulers import ASHAScheduler
 
+        # ASHA stops a trial that reaches max_t: beyond any trial's steps, so a trial that
+        # learned to the end also finishes its own evaluation.
         scheduler = ASHAScheduler(
             time_attr="timesteps",
-            max_t=max(int(t.config.train["timesteps"]) for t in planned.values()),
+            max_t=2 * max(int(t.config.train["timesteps"]) for t in planned.values()),
             grace_period=sweep.early_stopping["grace_steps"],
             reduction_factor=sweep.early_stopping["reduction_factor"])
     if optuna is not None:
@@ -372,7 +428,8 @@ def _fit(sweep: Sweep, out: Path, progress: _Progress, *, names: list[str] | Non
         from ray.tune.search.repeater import Repeater
 
         search_alg = Repeater(OptunaSearch(
-            metric=sweep.metric, mode=sweep.mode, seed=sweep.search_seed,
+            # A sampler seeded as in an earlier run would propose that run's points again.
+            metric=sweep.metric, mode=sweep.mode, seed=sweep.search_seed + optuna["round"],
             points_to_evaluate=optuna["points"] or None,
             evaluated_rewards=optuna["rewards"] or None), repeat=len(sweep.seeds))
         param_space = _tune_space(sweep)
@@ -388,11 +445,12 @@ def _fit(sweep: Sweep, out: Path, progress: _Progress, *, names: list[str] | Non
         trainable, param_space=param_space,
         tune_config=tune.TuneConfig(
             metric=sweep.metric, mode=sweep.mode, num_samples=samples, scheduler=scheduler,
-            search_alg=search_alg, reuse_actors=False, trial_name_creator=trial_name,
+            search_alg=search_alg, reuse_actors=True, trial_name_creator=trial_name,
             trial_dirname_creator=trial_name),
         run_config=tune.RunConfig(
             name=time.strftime("tune-%Y%m%d-%H%M%S"), storage_path=str(out / "_ray"),
             verbose=0, callbacks=[_callback(progress, out, sweep)],
+            checkpoint_config=tune.CheckpointConfig(checkpoint_at_end=False),
             failure_config=tune.FailureConfig(max_failures=0)))
     tuner.fit()
 
@@ -433,7 +491,8 @@ def run_sweep(sweep: Sweep, out: Path, *, cpus: int | None = None,
 
     import ray
 
-    progress = _Progress(total, done, sweep.metric, sweep.mode)
+    progress = _Progress(total, {n for n, s in states.items() if s in (FINISHED, STOPPED)},
+                         sweep.metric, sweep.mode)
     for name in planned:
         value = _final_metric(trials_folder(out) / name, sweep.metric)
         if value is not None and states[name] in (FINISHED, STOPPED):
@@ -455,21 +514,22 @@ def run_sweep(sweep: Sweep, out: Path, *, cpus: int | None = None,
             start_ray(cpus=cpus, address=address)
         if todo and not interrupted:
             _fit(sweep, out, progress, names=todo, planned=planned, optuna=None)
-        if optuna and not interrupted:
+        for _ in range(3 if optuna else 0):  # again if Optuna proposed a configuration twice
             known = _known_configurations(sweep, out)
             left = sweep.samples - len(known)
-            if left > 0:
-                points, rewards = [], []
-                for group in known.values():
-                    finals = [_final_metric(trials_folder(out) / t.name, sweep.metric)
-                              for t in group]
-                    if all(v is not None for v in finals):
-                        points.append({f"p{i}": group[0].values[k]
-                                       for i, k in enumerate(sweep.space)})
-                        rewards.append(statistics.fmean(finals))  # type: ignore[arg-type]
-                _fit(sweep, out, progress, names=None, planned=planned,
-                     optuna={"points": points, "rewards": rewards,
-                             "samples": left * len(sweep.seeds)})
+            if left <= 0 or interrupted:
+                break
+            points, rewards = [], []
+            for group in known.values():
+                finals = [_final_metric(trials_folder(out) / t.name, sweep.metric)
+                          for t in group]
+                if all(v is not None for v in finals):
+                    points.append({f"p{i}": group[0].values[k]
+                                   for i, k in enumerate(sweep.space)})
+                    rewards.append(statistics.fmean(finals))  # type: ignore[arg-type]
+            _fit(sweep, out, progress, names=None, planned=planned,
+                 optuna={"points": points, "rewards": rewards, "round": len(known),
+                         "samples": left * len(sweep.seeds)})
     finally:
         signal.signal(signal.SIGINT, previous)
         if started_here and ray.is_initialized():
@@ -497,6 +557,9 @@ def start_ray(*, cpus: int | None = None, address: str | None = None) -> float:
 
     logging.getLogger("ray").setLevel(logging.WARNING)
     os.environ["TUNE_DISABLE_SIGINT_HANDLER"] = "1"  # ours lets every trial checkpoint first
+    os.environ["JSBSIM_MXS_SWEEP_NICE"] = str(os.getpriority(os.PRIO_PROCESS, 0))
+    # A trial stopped before its first evaluation ends with a result without the metric.
+    os.environ["TUNE_DISABLE_STRICT_METRIC_CHECKING"] = "1"
     t0 = time.perf_counter()
     if address:
         ray.init(address=address, log_to_driver=False)

@@ -192,7 +192,7 @@ def test_ctrl_c_checkpoints_every_trial_and_the_same_command_resumes(
     out = tmp_path / "out"
 
     def ctrl_c_once_two_trials_train() -> None:
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 900  # a loaded machine starts workers slowly
         while time.monotonic() < deadline:
             running = [m for m in (out / "trials").glob("*/metadata.json")
                        if '"running"' in m.read_text()]
