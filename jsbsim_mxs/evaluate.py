@@ -127,6 +127,7 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
         result["manoeuvres"][manoeuvre] = {
             "first_episode": summaries[0], "terminal_reward_mean": float(rewards.mean()),
             "terminal_reward_std": float(rewards.std()),
+            "success_rate": sum(s["success"] for s in summaries) / len(summaries),
             "end_reasons": sorted({s["end_reason"] for s in summaries}),
         }
     (out / "summary.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
