@@ -22,7 +22,7 @@ EPILOG = """examples:
   jsbsim-mxs evaluate runs/NAME        fly it again, write CSV, summary and figures
   jsbsim-mxs link runs/G --sequence descent,hover
   jsbsim-mxs robustness runs/NAME    success and reward over a ladder of wind and start noise
-  jsbsim-mxs sweep jsbsim_mxs/sweeps/E.toml   seeds x settings on Ray Tune, resumable
+  jsbsim-mxs sweep my_sweep.toml       many seeds and settings on Ray Tune, resumable
 """
 
 
