@@ -154,7 +154,10 @@ def _quartiles(xs: list[float]) -> tuple[float, float, float]:
 
 
 def _values_text(values: dict[str, Any]) -> str:
-    return ", ".join(f"{k} = {json.dumps(v)}" for k, v in values.items()) or "(as the run)"
+    def show(v: Any) -> str:  # trials.csv has the full values
+        return f"{v:.4g}" if isinstance(v, float) else json.dumps(v)
+
+    return ", ".join(f"{k} = {show(v)}" for k, v in values.items()) or "(as the run)"
 
 
 def summary_md(sweep: Sweep, results: list[TrialResult], figures: list[str]) -> str:
