@@ -26,6 +26,7 @@ EPILOG = """examples:
   jsbsim-mxs export runs/NAME --out exported/NAME   ONNX, numpy and C controller
   jsbsim-mxs evaluate runs/NAME --policy exported/NAME   fly the export, no torch
   jsbsim-mxs manoeuvres examples/perch.py:Perch   a manoeuvre's parameters
+  jsbsim-mxs sweep my_sweep.toml       many seeds and settings on Ray Tune, resumable
 """
 
 
@@ -289,6 +290,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .train_cli import add_training_commands
 
     add_training_commands(sub)
+    from .sweep_cli import add_sweep_command
+
+    add_sweep_command(sub)
     return p
 
 
@@ -304,12 +308,14 @@ def main(argv: list[str] | None = None) -> int:
     from .replay import ReplayError
     from .runs import RunError
     from .sim import SimulationError
+    from .sweep import SweepError
     from .trajectory import TrajectoryError
     from .trim import TrimError
 
     expected: tuple[type[BaseException], ...] = (
         FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError,
-        ConfigError, RunError, OutputError, ExportError, PolicyError, ManoeuvreError)
+        ConfigError, RunError, OutputError, ExportError, PolicyError, ManoeuvreError,
+        SweepError)
     try:
         return int(args.func(args) or 0)
     except expected as exc:
