@@ -23,6 +23,7 @@ from lxml import etree
 
 from . import __version__, physics
 from .fits import Fits
+from .lateral import LateralModel
 from .model import CUBIC_POWERS, ReferenceModel
 
 FT = 0.3048
@@ -36,7 +37,15 @@ AIRSPEED_MAX_MPS = 60.0
 
 ELEVATOR = "fcs/mxs/elevator-rad"
 THROTTLE = "fcs/mxs/throttle-norm"
+AILERON = "fcs/mxs/aileron-rad"
+RUDDER = "fcs/mxs/rudder-rad"
 ALPHA = "aero/alpha-rad"
+BETA = "aero/beta-rad"
+#: The fin-angle and aileron tables span +-120 deg (the fin angle plus a full rudder stays well
+#: inside); their 4-degree start grid from -120 puts a breakpoint at exactly 0, so a centred
+#: control and zero sideslip look up exactly 0.
+LATERAL_TABLE_DEG = 120.0
+SLUG = 14.59390294
 
 
 def _num(v: float) -> str:
@@ -130,6 +139,35 @@ def build_tables(model: ReferenceModel, tol_fraction: float = TABLE_TOLERANCE) -
     return Tables(a_cl, cl, a_cd, cd, a_cm, cm, a_t, tn)
 
 
+@dataclass(frozen=True)
+class LateralTables:
+    """The tabulated lateral curves: breakpoints in radians and values."""
+
+    alpha_stalled: np.ndarray
+    stalled: np.ndarray          # 1 - the wing's attached-flow window
+    alpha_aileron: np.ndarray
+    aileron_alpha: np.ndarray    # aileron effectiveness against alpha
+    aileron: np.ndarray
+    saturation: np.ndarray       # aileron saturation G
+    fin_angle: np.ndarray
+    fin_forward: np.ndarray      # fin normal-force curve, forward flow
+
+
+def build_lateral_tables(lat: LateralModel,
+                         tol_fraction: float = TABLE_TOLERANCE) -> LateralTables:
+    def table(f: Callable[[np.ndarray], np.ndarray], span: float) -> tuple[np.ndarray, ...]:
+        deg = breakpoints(f, -span, span, tol_fraction)
+        assert 0.0 in deg  # exact zeros at zero input
+        rad = np.radians(deg)
+        return rad, f(rad)
+
+    a_s, stalled = table(lambda a: 1.0 - lat.wing_attached(a), 180.0)
+    a_a, ail_alpha = table(lat.aileron_alpha, 180.0)
+    da, sat = table(lat.aileron_saturation, LATERAL_TABLE_DEG)
+    sig, fin = table(lat.fin_forward, LATERAL_TABLE_DEG)
+    return LateralTables(a_s, stalled, a_a, ail_alpha, da, sat, sig, fin)
+
+
 def _header(fits: Fits, what: str) -> str:
     return (
         f"\n  {what}\n"
@@ -140,12 +178,38 @@ def _header(fits: Fits, what: str) -> str:
     )
 
 
-def aircraft_xml(fits: Fits, tables: Tables | None = None) -> bytes:
+_LONGITUDINAL_ONLY = ("only the longitudinal model exists (no lateral forces or moments, "
+                      "no ground\n  reactions).")
+
+
+def _with_lateral(fits: Fits, header: str) -> str:
+    """The header comment of a 6-DoF aircraft: the lateral controls and physics added."""
+    if not fits.has_lateral:
+        return header
+    lat = fits.sections["lateral"]
+    a_lim, r_lim = lat.aileron_limit_deg, lat.rudder_limit_deg
+    header = header.replace(_LONGITUDINAL_ONLY, (
+        "the published longitudinal model and the lateral-directional\n"
+        "  model of the fits file's [lateral] table (jsbsim_mxs.lateral, docs/LATERAL.md). The\n"
+        "  lateral side force is a body-axis force at the reference point (external force\n"
+        "  'side'); Ixz = 0 (not known). No ground reactions.\n "))
+    assert "[lateral]" in header
+    return header + f"""  Lateral controls:
+    {AILERON}    aileron in rad, (left - right trailing-edge angle) / 2: POSITIVE
+                 rolls RIGHT WING DOWN (positive rolling moment); +-{a_lim:g} deg travel.
+    {RUDDER}     rudder in rad: POSITIVE gives a positive (rightward) side force and
+                 a negative (nose-left) yawing moment; +-{r_lim:g} deg travel.
+"""
+
+
+def aircraft_xml(fits: Fits, tables: Tables | None = None,
+                 lateral_tables: LateralTables | None = None) -> bytes:
     model = ReferenceModel(fits)
     t = tables if tables is not None else build_tables(model)
     g, m, e = fits.geometry, fits.mass, fits.elevator
     root = etree.Element("fdm_config", name=fits.name, version="2.0", release="PRODUCTION")
-    root.append(etree.Comment(_header(fits, f"{fits.description}: JSBSim aircraft.") + f"""
+    root.append(etree.Comment(_with_lateral(fits, _header(
+        fits, f"{fits.description}: JSBSim aircraft.") + f"""
   Controls (write them directly; there is no FCS):
     {ELEVATOR}   elevator angle in rad, POSITIVE = TRAILING EDGE UP, which makes a
                  nose-UP pitching moment (opposite to the usual convention). The published
@@ -157,7 +221,7 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None) -> bytes:
   radius with gravity {fits.environment.gravity_mps2:g} m/s2 where the aircraft flies.
   Fly it at dt = {physics.JSBSIM_DT:g} s with all four integrators set to 5
   (Adams-Bashforth 4), as jsbsim_mxs and the scripts in scripts/ do.
-"""))
+""")))
 
     fh = _el(root, "fileheader")
     _el(fh, "author", "jsbsim-mxs generator")
@@ -197,6 +261,9 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None) -> bytes:
     ext = _el(root, "external_reactions")
     _el(ext, "property", ELEVATOR, value="0")
     _el(ext, "property", THROTTLE, value="0")
+    if fits.has_lateral:
+        _el(ext, "property", AILERON, value="0")
+        _el(ext, "property", RUDDER, value="0")
     force = _el(ext, "force", name="thrust", frame="BODY")
     fn = _el(force, "function", name="propulsion/mxs/thrust-lbf")
     _el(fn, "description", "Thrust fit T(throttle, airspeed), tabulated in N, along body x "
@@ -303,6 +370,12 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None) -> bytes:
             for _ in range(n):
                 _prop(p, name)
 
+    if fits.has_lateral:
+        lat = LateralModel(fits)
+        lt = lateral_tables if lateral_tables is not None else build_lateral_tables(lat)
+        _lateral_side_force(ext, fits)
+        _lateral_functions(aero, fits, lat, lt)
+
     def axis(name: str, *functions: tuple[str, str, Callable[[etree._Element], None]]) -> None:
         ax = _el(aero, "axis", name=name)
         for fname, desc, body in functions:
@@ -332,7 +405,230 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None) -> bytes:
          ("aero/moment/mxs/elevator", "Elevator moment",
           lambda p: (qbar_s(p), _prop(p, "metrics/cbarw-ft"), _prop(p, "aero/mxs/dcm-elevator"))),
          ("aero/moment/mxs/pitch-rate", "Pitch-rate tail moment, free-stream qbar", damping))
+    if fits.has_lateral:
+        for name, fn_name, desc in (
+                ("ROLL", "aero/moment/mxs/roll", "Rolling moment about the reference point"),
+                ("YAW", "aero/moment/mxs/yaw", "Yawing moment about the reference point")):
+            fn = _el(_el(aero, "axis", name=name), "function", name=fn_name)
+            _el(fn, "description", desc + " (lbf ft)")
+            _prop(fn, f"aero/mxs/{name.lower()}-moment-lbfft")
     return _serialise(root)
+
+
+# --- lateral-directional aerodynamics ------------------------------------------------------
+U_AIR, V_AIR, W_AIR = "velocities/u-aero-fps", "velocities/v-aero-fps", "velocities/w-aero-fps"
+P_AIR, R_AIR = "velocities/p-aero-rad_sec", "velocities/r-aero-rad_sec"
+
+
+def _sq(parent: etree._Element, name: str) -> None:
+    p = _el(parent, "product")
+    _prop(p, name)
+    _prop(p, name)
+
+
+def _fn(aero: etree._Element, name: str, desc: str) -> etree._Element:
+    fn = _el(aero, "function", name=name)
+    _el(fn, "description", desc)
+    return fn
+
+
+def _gain(aero: etree._Element, name: str, gain: float, ref: float) -> None:
+    """1 + gain (V_c - V_ref) = (1 - gain V_ref) + gain V_c, V_c the clamped airspeed."""
+    fn = _fn(aero, name, f"Control gain 1 + {_num(gain)} (V_c - {ref:g}), V_c clamped airspeed")
+    s = _el(fn, "sum")
+    _val(s, 1.0 - gain * ref)
+    p = _el(s, "product")
+    _val(p, gain)
+    _prop(p, "aero/mxs/control-airspeed-mps")
+
+
+def _lateral_side_force(ext: etree._Element, fits: Fits) -> None:
+    """The lateral side force: a body-axis force at the aerodynamic reference point."""
+    force = _el(ext, "force", name="side", frame="BODY")
+    fn = _el(force, "function", name="aero/mxs/side-force-applied-lbf")
+    _el(fn, "description", "Lateral side force along body y at the reference point (lbf)")
+    _prop(fn, "aero/mxs/side-force-lbf")
+    loc = _el(force, "location", unit="M")
+    for axis_name, v in (("x", -fits.geometry.ref_point_forward_of_cg_m), ("y", 0.0),
+                         ("z", 0.0)):
+        _el(loc, axis_name, _num(v))
+    direction = _el(force, "direction")
+    for axis_name, v in (("x", "0"), ("y", "1"), ("z", "0")):
+        _el(direction, axis_name, v)
+
+
+def _lateral_functions(aero: etree._Element, fits: Fits, lat: LateralModel,
+                       t: LateralTables) -> None:
+    """jsbsim_mxs.lateral.LateralModel.loads as JSBSim functions (lbf, lbf ft, fps, slug)."""
+    P = lat.p
+    half_rho = 0.5 * fits.environment.air_density_kgm3 * FT**3 / SLUG
+    s_ft2 = fits.geometry.wing_area_m2 / FT**2
+    b_ft = P.span_m / FT
+
+    fn = _fn(aero, "aero/mxs/forward-flow", "H(u/V, 0, k): 1 with the air from ahead, 0 from "
+                                             "behind; u/V = cos(alpha) cos(beta)")
+    q = _el(fn, "quotient")
+    _val(q, 1.0)
+    sm = _el(q, "sum")
+    _val(sm, 1.0)
+    p = _el(_el(sm, "exp"), "product")
+    _val(p, -2.0 * P.flow_reversal_sharpness)
+    _prop(_el(p, "cos"), ALPHA)
+    _prop(_el(p, "cos"), BETA)
+
+    fn = _fn(aero, "aero/mxs/wing-stalled", "1 - the wing's attached-flow window of MODEL.md")
+    _table_1d(fn, ALPHA, t.alpha_stalled, t.stalled)
+
+    fn = _fn(aero, "aero/mxs/fin-wake", "Fin dynamic-pressure factor: 1 - loss x stalled x "
+                                        "cos^2 beta x forward-flow")
+    sm = _el(fn, "sum")
+    _val(sm, 1.0)
+    p = _el(sm, "product")
+    _val(p, -P.fin_wake_loss)
+    _prop(p, "aero/mxs/wing-stalled")
+    _prop(_el(p, "cos"), BETA)
+    _prop(_el(p, "cos"), BETA)
+    _prop(p, "aero/mxs/forward-flow")
+
+    fn = _fn(aero, "aero/mxs/control-airspeed-mps", "Airspeed clamped into the tunnel's "
+             f"{P.control_speed_min_mps:g}..{P.control_speed_max_mps:g} m/s for the control gains")
+    mx = _el(fn, "max")
+    _val(mx, P.control_speed_min_mps)
+    mn = _el(mx, "min")
+    _val(mn, P.control_speed_max_mps)
+    _prop(mn, "aero/mxs/airspeed-mps")
+    _gain(aero, "aero/mxs/rudder-gain", P.rudder_speed_gain, P.control_speed_ref_mps)
+    _gain(aero, "aero/mxs/aileron-gain", P.aileron_speed_gain, P.control_speed_ref_mps)
+
+    fn = _fn(aero, "aero/mxs/fin-angle-rad", "Fin angle atan2(-v, |u|) + tau gain rudder "
+                                             "(2 forward-flow - 1)")
+    sm = _el(fn, "sum")
+    at2 = _el(sm, "atan2")
+    p = _el(at2, "product")
+    _val(p, -1.0)
+    _prop(p, V_AIR)
+    _prop(_el(at2, "abs"), U_AIR)
+    p = _el(sm, "product")
+    _val(p, P.rudder_tau)
+    _prop(p, "aero/mxs/rudder-gain")
+    _prop(p, RUDDER)
+    s2 = _el(p, "sum")
+    _val(s2, -1.0)
+    p2 = _el(s2, "product")
+    _val(p2, 2.0)
+    _prop(p2, "aero/mxs/forward-flow")
+
+    fn = _fn(aero, "aero/mxs/fin-forward", "Fin normal-force curve, forward flow (on S_w)")
+    _table_1d(fn, "aero/mxs/fin-angle-rad", t.fin_angle, t.fin_forward)
+
+    fn = _fn(aero, "aero/mxs/fin-curve", "forward-flow x fin-forward + (1 - forward-flow) x "
+                                         "flat plate sin(fin angle)")
+    sm = _el(fn, "sum")
+    p = _el(sm, "product")
+    _prop(p, "aero/mxs/forward-flow")
+    _prop(p, "aero/mxs/fin-forward")
+    p = _el(sm, "product")
+    d = _el(p, "difference")
+    _val(d, 1.0)
+    _prop(d, "aero/mxs/forward-flow")
+    _val(p, P.fin_flat_plate)
+    _prop(_el(p, "sin"), "aero/mxs/fin-angle-rad")
+
+    fn = _fn(aero, "aero/mxs/fin-force-lbf", "Fin side force 1/2 rho (u^2 + v^2) S fin-wake "
+                                             "fin-curve (lbf)")
+    p = _el(fn, "product")
+    _val(p, half_rho * s_ft2)
+    sm = _el(p, "sum")
+    _sq(sm, U_AIR)
+    _sq(sm, V_AIR)
+    _prop(p, "aero/mxs/fin-wake")
+    _prop(p, "aero/mxs/fin-curve")
+
+    fn = _fn(aero, "aero/mxs/slender-fps2", "u v (slender-body term)")
+    p = _el(fn, "product")
+    _prop(p, U_AIR)
+    _prop(p, V_AIR)
+    fn = _fn(aero, "aero/mxs/crossflow-fps2", "v sqrt(v^2 + w^2) (cross-flow term)")
+    p = _el(fn, "product")
+    _prop(p, V_AIR)
+    pw = _el(p, "pow")
+    sm = _el(pw, "sum")
+    _sq(sm, V_AIR)
+    _sq(sm, W_AIR)
+    _val(pw, 0.5)
+
+    fn = _fn(aero, "aero/mxs/aileron-lbf", "Aileron input 1/2 rho V sqrt(u^2 + w^2) S gain "
+                                           "G(aileron) effectiveness(alpha) (lbf)")
+    _table_1d(fn, AILERON, t.aileron, t.saturation)
+    tbl = fn.find("table")
+    fn.remove(tbl)
+    p = _el(fn, "product")
+    _val(p, half_rho * s_ft2)
+    _prop(p, "velocities/vt-fps")
+    pw = _el(p, "pow")
+    sm = _el(pw, "sum")
+    _sq(sm, U_AIR)
+    _sq(sm, W_AIR)
+    _val(pw, 0.5)
+    _prop(p, "aero/mxs/aileron-gain")
+    p.append(tbl)
+    at = _el(p, "table")
+    _el(at, "independentVar", ALPHA, lookup="row")
+    rows = "\n".join(f"{_num(x):>16} {_num(y):>18}"
+                     for x, y in zip(t.alpha_aileron, t.aileron_alpha, strict=True))
+    _el(at, "tableData", "\n" + rows + "\n")
+
+    fn = _fn(aero, "aero/mxs/rate-lbf-s", "1/2 rho V S b/2: times a rate derivative and a body "
+                                          "rate (rad/s) gives lbf")
+    p = _el(fn, "product")
+    _val(p, half_rho * s_ft2 * 0.5 * b_ft)
+    _prop(p, "velocities/vt-fps")
+
+    def body(parent: etree._Element, c_slender: float, c_cross: float, scale: float) -> None:
+        p = _el(parent, "product")
+        _val(p, half_rho * s_ft2 * scale)
+        sm = _el(p, "sum")
+        for c, name in ((c_slender, "aero/mxs/slender-fps2"), (c_cross, "aero/mxs/crossflow-fps2")):
+            q = _el(sm, "product")
+            _val(q, c)
+            _prop(q, name)
+
+    def aileron(parent: etree._Element, c0: float, c_alpha: float, scale: float) -> None:
+        p = _el(parent, "product")
+        _prop(p, "aero/mxs/aileron-lbf")
+        _val(p, scale)
+        sm = _el(p, "sum")
+        _val(sm, c0)
+        q = _el(sm, "product")
+        _val(q, c_alpha)
+        _prop(_el(q, "sin"), ALPHA)
+
+    def rates(parent: etree._Element, c_p: float, c_r: float, scale: float) -> None:
+        p = _el(parent, "product")
+        _prop(p, "aero/mxs/rate-lbf-s")
+        _val(p, scale)
+        sm = _el(p, "sum")
+        for c, name in ((c_p, P_AIR), (c_r, R_AIR)):
+            q = _el(sm, "product")
+            _val(q, c)
+            _prop(q, name)
+
+    arm_ft, height_ft = P.fin_arm_m / FT, P.fin_height_m / FT
+    for name, fin_scale, sl, cr, a0, a_alpha, rp, rr, scale, desc in (
+            ("aero/mxs/side-force-lbf", 1.0, P.cy_slender, P.cy_crossflow, P.aileron_cy,
+             P.aileron_cy_alpha, P.cyp, P.cyr, 1.0, "Lateral side force (lbf), body y"),
+            ("aero/mxs/roll-moment-lbfft", height_ft, P.cl_slender, P.cl_crossflow,
+             P.aileron_cl, 0.0, P.clp, P.clr, b_ft, "Rolling moment (lbf ft), reference point"),
+            ("aero/mxs/yaw-moment-lbfft", -arm_ft, P.cn_slender, P.cn_crossflow, P.aileron_cn,
+             P.aileron_cn_alpha, P.cnp, P.cnr, b_ft, "Yawing moment (lbf ft), reference point")):
+        fn = _fn(aero, name, f"{desc}: fin + wing-body + aileron + rates")
+        sm = _el(fn, "sum")
+        p = _el(sm, "product")
+        _val(p, fin_scale)
+        _prop(p, "aero/mxs/fin-force-lbf")
+        body(sm, sl, cr, scale)
+        aileron(sm, a0, a_alpha, scale)
+        rates(sm, rp, rr, scale)
 
 
 def _serialise(root: etree._Element) -> bytes:
