@@ -659,18 +659,42 @@ SCENARIOS = {
     "mxs2_pullup": ("Full throttle and full up elevator (+30 deg) towards the vertical",
                     3.0, [(0.5, None, 30.0)]),
 }
+#: Scenarios of the 6-DoF aircraft (written when the fits file has a [lateral] table): events
+#: (time, {control property: deg}), elevator and throttle held at the published trim.
+LATERAL_SCENARIOS = {
+    "mxs2_aileron_roll": ("Aileron roll: full right aileron (+30 deg) from 1 s for 1.07 s, one "
+                          "roll to the right, then centred", 5.0,
+                          [(1.0, {AILERON: 30.0}), (2.07, {AILERON: 0.0})]),
+    "mxs2_rudder_doublet": ("Rudder doublet: +10 deg then -10 deg for 0.5 s each from 1 s, "
+                            "then centred: the Dutch roll", 6.0,
+                            [(1.0, {RUDDER: 10.0}), (1.5, {RUDDER: -10.0}),
+                             (2.0, {RUDDER: 0.0})]),
+}
+_OUTPUT = ("position/from-start-neu-n-ft", "position/h-sl-ft", "velocities/u-fps",
+           "velocities/w-fps", "velocities/q-rad_sec", "attitude/theta-rad", "aero/alpha-rad",
+           "velocities/vt-fps", ELEVATOR, THROTTLE)
+_LATERAL_OUTPUT = ("position/from-start-neu-e-ft", "velocities/v-fps", "velocities/p-rad_sec",
+                   "velocities/r-rad_sec", "attitude/phi-rad", "attitude/psi-rad",
+                   "aero/beta-rad", AILERON, RUDDER)
+
+
+def scenario_names(fits: Fits) -> list[str]:
+    return [*SCENARIOS, *(LATERAL_SCENARIOS if fits.has_lateral else ())]
 
 
 def script_xml(fits: Fits, name: str) -> bytes:
     """A runscript flown by the stock `jsbsim` command from the repository root."""
-    desc, end, events = SCENARIOS[name]
+    lateral = name in LATERAL_SCENARIOS
+    desc, end, events = LATERAL_SCENARIOS[name] if lateral else SCENARIOS[name]
     trim = fits.published_trim(15.0)
     root = etree.Element("runscript", name=name)
     root.append(etree.Comment(_header(fits, desc)))
     rate = 1 / physics.JSBSIM_DT
     _el(root, "description", f"{desc}. Run from the repository root with: jsbsim --root=. "
         f"--script=scripts/{name}.xml --simulation-rate={rate:g} (writes {name}.csv). "
-        "Elevator is positive trailing edge up (nose up).")
+        "Elevator is positive trailing edge up (nose up)."
+        + (" Aileron positive rolls right wing down; rudder positive yaws nose left."
+           if lateral else ""))
     _el(root, "use", aircraft=fits.name, initialize="published_15ms")
     run = _el(root, "run", start="0", end=_num(end), dt=_num(physics.JSBSIM_DT))
     for prop, v in physics.INTEGRATORS.items():
@@ -678,18 +702,21 @@ def script_xml(fits: Fits, name: str) -> bytes:
     eta0 = math.radians(trim.elevator_deg)
     _el(run, "property", ELEVATOR, value=_num(eta0))
     _el(run, "property", THROTTLE, value=_num(trim.throttle))
-    for i, (time, d_eta_deg, eta_deg) in enumerate(events):
+    for i, (time, *change) in enumerate(events):
         ev = _el(run, "event", name=f"step {i + 1}")
         _el(ev, "condition", f"simulation/sim-time-sec ge {_num(time)}")
+        if lateral:
+            for prop, deg in change[0].items():
+                _el(ev, "set", name=prop, value=_num(math.radians(deg)))
+            continue
+        d_eta_deg, eta_deg = change
         if eta_deg is not None:  # absolute elevator with full throttle
             _el(ev, "set", name=ELEVATOR, value=_num(math.radians(eta_deg)))
             _el(ev, "set", name=THROTTLE, value="1")
         else:
             _el(ev, "set", name=ELEVATOR, value=_num(eta0 + math.radians(d_eta_deg)))
     out = _el(root, "output", name=f"{name}.csv", type="CSV", rate="100")
-    for prop in ("position/from-start-neu-n-ft", "position/h-sl-ft", "velocities/u-fps",
-                 "velocities/w-fps", "velocities/q-rad_sec", "attitude/theta-rad",
-                 "aero/alpha-rad", "velocities/vt-fps", ELEVATOR, THROTTLE):
+    for prop in (*_OUTPUT, *(_LATERAL_OUTPUT if lateral else ())):
         _el(out, "property", prop)
     return _serialise(root)
 
@@ -701,7 +728,7 @@ def generated_files(fits: Fits, root: Path) -> dict[Path, bytes]:
         craft / f"{fits.name}.xml": aircraft_xml(fits),
         craft / "published_15ms.xml": init_xml(fits, "published_15ms"),
     }
-    for name in SCENARIOS:
+    for name in scenario_names(fits):
         files[root / "scripts" / f"{name}.xml"] = script_xml(fits, name)
     return files
 
