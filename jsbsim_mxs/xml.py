@@ -418,6 +418,7 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
 # --- lateral-directional aerodynamics ------------------------------------------------------
 U_AIR, V_AIR, W_AIR = "velocities/u-aero-fps", "velocities/v-aero-fps", "velocities/w-aero-fps"
 P_AIR, R_AIR = "velocities/p-aero-rad_sec", "velocities/r-aero-rad_sec"
+LATERAL_ACTIVE = "aero/mxs/lateral-active"
 
 
 def _sq(parent: etree._Element, name: str) -> None:
@@ -461,6 +462,15 @@ def _lateral_functions(aero: etree._Element, fits: Fits, lat: LateralModel,
                        t: LateralTables) -> None:
     """jsbsim_mxs.lateral.LateralModel.loads as JSBSim functions (lbf, lbf ft, fps, slug)."""
     P = lat.p
+    first = len(aero)
+    fn = _fn(aero, LATERAL_ACTIVE, "1 unless the flight is exactly symmetric (no side "
+             "velocity, roll or yaw rate, aileron or rudder): every lateral term is then exactly "
+             "0, and the functions below skip their work")
+    gt = _el(fn, "gt")
+    sm = _el(gt, "sum")
+    for name in (V_AIR, P_AIR, R_AIR, AILERON, RUDDER):
+        _prop(_el(sm, "abs"), name)
+    _val(gt, 0.0)
     half_rho = 0.5 * fits.environment.air_density_kgm3 * FT**3 / SLUG
     s_ft2 = fits.geometry.wing_area_m2 / FT**2
     b_ft = P.span_m / FT
@@ -629,6 +639,15 @@ def _lateral_functions(aero: etree._Element, fits: Fits, lat: LateralModel,
         body(sm, sl, cr, scale)
         aileron(sm, a0, a_alpha, scale)
         rates(sm, rp, rr, scale)
+    # Gate every lateral function but the gate: ifthen(active, body, 0). Exactly symmetric
+    # flight (all of the published longitudinal flights) then costs one comparison per frame.
+    for fn in list(aero)[first + 1:]:
+        body_el = fn[1]
+        fn.remove(body_el)
+        gate = _el(fn, "ifthen")
+        _prop(gate, LATERAL_ACTIVE)
+        gate.append(body_el)
+        _val(gate, 0.0)
 
 
 def _serialise(root: etree._Element) -> bytes:
