@@ -35,11 +35,26 @@ TAIL_RANGE_DEG = 200.0
 THROTTLE_STEP = 0.025
 AIRSPEED_MAX_MPS = 60.0
 
+# Surface positions the aerodynamics read (outputs of the flight control system) ...
 ELEVATOR = "fcs/mxs/elevator-rad"
 THROTTLE = "fcs/mxs/throttle-norm"
 AILERON = "fcs/mxs/aileron-rad"
 RUDDER = "fcs/mxs/rudder-rad"
+# ... and the commands that drive them. The elevator command is in the model's own sign
+# (positive = trailing edge up = nose up); JSBSim's standard normalised commands are summed in
+# with JSBSim's sign (positive = nose down), so JSBSim's trim and autopilot systems work too.
+ELEVATOR_CMD = "fcs/mxs/elevator-cmd-rad"
+THROTTLE_CMD = "fcs/throttle-cmd-norm"
+ACTUATOR_SWITCH = "fcs/mxs/actuator-on"
 ALPHA = "aero/alpha-rad"
+#: Aerodynamic pitch rate: body rate less the rotational turbulence, so turbulence reaches the tail.
+PITCH_RATE_AERO = "velocities/q-aero-rad_sec"
+#: The optional elevator servo (off unless ACTUATOR_SWITCH is 1): a first-order lag and a rate
+#: limit typical of a hobby micro servo (0.1 s per 60 deg); not measured on the MXS2.
+SERVO_TIME_CONSTANT_S = 0.04
+SERVO_RATE_LIMIT_DPS = 600.0
+AILERON_CMD = "fcs/mxs/aileron-cmd-rad"
+RUDDER_CMD = "fcs/mxs/rudder-cmd-rad"
 BETA = "aero/beta-rad"
 #: The fin-angle and aileron tables span +-120 deg (the fin angle plus a full rudder stays well
 #: inside); their 4-degree start grid from -120 puts a breakpoint at exactly 0, so a centred
@@ -194,11 +209,17 @@ def _with_lateral(fits: Fits, header: str) -> str:
         "  lateral side force is a body-axis force at the reference point (external force\n"
         "  'side'); Ixz = 0 (not known). No ground reactions.\n "))
     assert "[lateral]" in header
-    return header + f"""  Lateral controls:
-    {AILERON}    aileron in rad, (left - right trailing-edge angle) / 2: POSITIVE
-                 rolls RIGHT WING DOWN (positive rolling moment); +-{a_lim:g} deg travel.
-    {RUDDER}     rudder in rad: POSITIVE gives a positive (rightward) side force and
-                 a negative (nose-left) yawing moment; +-{r_lim:g} deg travel.
+    header = header.replace("1: the\n                 elevator goes through a servo",
+                            "1: the\n                 surfaces go through a servo")
+    return header + f"""  Lateral controls, through channels like the elevator's:
+    {AILERON_CMD}  aileron command in rad, (left - right trailing-edge angle) / 2:
+                 POSITIVE rolls RIGHT WING DOWN (positive rolling moment); servo travel
+                 +-{a_lim:g} deg (the environment holds it there; nothing here clips it).
+    {RUDDER_CMD}   rudder command in rad: POSITIVE gives a positive (rightward) side force
+                 and a negative (nose-left) yawing moment; servo travel +-{r_lim:g} deg.
+    fcs/aileron-cmd-norm, fcs/roll-trim-cmd-norm, fcs/rudder-cmd-norm, fcs/yaw-trim-cmd-norm
+                 JSBSim's standard commands, added in with the same signs: +1 = full travel.
+  Lateral surface positions: {AILERON} and {RUDDER} (rad, same signs).
 """
 
 
@@ -210,11 +231,19 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
     root = etree.Element("fdm_config", name=fits.name, version="2.0", release="PRODUCTION")
     root.append(etree.Comment(_with_lateral(fits, _header(
         fits, f"{fits.description}: JSBSim aircraft.") + f"""
-  Controls (write them directly; there is no FCS):
-    {ELEVATOR}   elevator angle in rad, POSITIVE = TRAILING EDGE UP, which makes a
+  Controls, through the <flight_control> section below:
+    {ELEVATOR_CMD}  elevator command in rad, POSITIVE = TRAILING EDGE UP, which makes a
                  nose-UP pitching moment (opposite to the usual convention). The published
                  agents keep it within +-{e.limit_deg:g} deg; nothing here clips it.
-    {THROTTLE}   throttle, 0..1 (the thrust fit goes negative at low throttle and airspeed).
+    fcs/elevator-cmd-norm, fcs/pitch-trim-cmd-norm  JSBSim's standard commands, added in
+                 with JSBSim's sign: +1 = {e.limit_deg:g} deg trailing edge DOWN (nose down).
+    {THROTTLE_CMD}  throttle, 0..1 (the thrust fit goes negative at low throttle and airspeed).
+    {ACTUATOR_SWITCH}  0 (default): ideal surfaces, as the published agents flew; 1: the
+                 elevator goes through a servo with a {SERVO_TIME_CONSTANT_S:g} s lag and a
+                 {SERVO_RATE_LIMIT_DPS:g} deg/s rate limit.
+  Surface positions: {ELEVATOR} (rad, same sign) and {THROTTLE}.
+  The aerodynamics read air-relative quantities only (true airspeed, alpha, and the
+  aerodynamic pitch rate), so JSBSim's winds, gusts and turbulence act on them.
   Physics: only the longitudinal model exists (no lateral forces or moments, no ground
   reactions). Dynamic pressure uses the constant density of the fits file, not JSBSim's
   atmosphere. The planet below is a non-rotating sphere {physics.PLANET_RADIUS_M:g} m in
@@ -257,13 +286,14 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
     _location(mb, "CG", 0.0)
 
     _el(root, "ground_reactions")
+    lateral_limits = None
+    if fits.has_lateral:
+        lat_table = fits.sections["lateral"]
+        lateral_limits = (math.radians(lat_table.aileron_limit_deg),
+                          math.radians(lat_table.rudder_limit_deg))
+    _flight_control(root, math.radians(e.limit_deg), lateral_limits)
 
     ext = _el(root, "external_reactions")
-    _el(ext, "property", ELEVATOR, value="0")
-    _el(ext, "property", THROTTLE, value="0")
-    if fits.has_lateral:
-        _el(ext, "property", AILERON, value="0")
-        _el(ext, "property", RUDDER, value="0")
     force = _el(ext, "force", name="thrust", frame="BODY")
     fn = _el(force, "function", name="propulsion/mxs/thrust-lbf")
     _el(fn, "description", "Thrust fit T(throttle, airspeed), tabulated in N, along body x "
@@ -330,7 +360,7 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
     _prop(p, "velocities/vt-fps")
     _prop(_el(p, "sin"), "aero/mxs/alpha-tail-rad")
     p = _el(num, "product")
-    _prop(p, "velocities/q-rad_sec")
+    _prop(p, PITCH_RATE_AERO)
     _val(p, x_t_ft)
     p = _el(at2, "product")
     _prop(p, "velocities/vt-fps")
@@ -650,6 +680,60 @@ def _lateral_functions(aero: etree._Element, fits: Fits, lat: LateralModel,
         _val(gate, 0.0)
 
 
+def _surface_channel(fcs: etree._Element, channel: str, surface: str, cmd: str,
+                     norm_inputs: tuple[str, str], norm_gain: float, output: str) -> None:
+    """Command (+ JSBSim's normalised commands x gain) -> optional servo -> surface position."""
+    ch = _el(fcs, "channel", name=channel)
+    norm = _el(ch, "summer", name=f"fcs/mxs/{surface}-norm-sum")
+    for name in norm_inputs:
+        _el(norm, "input", name)
+    gain = _el(ch, "pure_gain", name=f"fcs/mxs/{surface}-norm-rad")
+    _el(gain, "input", f"fcs/mxs/{surface}-norm-sum")
+    _el(gain, "gain", _num(norm_gain))
+    total = _el(ch, "summer", name=f"fcs/mxs/{surface}-demand-rad")
+    _el(total, "input", cmd)
+    _el(total, "input", f"fcs/mxs/{surface}-norm-rad")
+    servo = _el(ch, "actuator", name=f"fcs/mxs/{surface}-servo-rad")
+    _el(servo, "input", f"fcs/mxs/{surface}-demand-rad")
+    _el(servo, "lag", _num(1.0 / SERVO_TIME_CONSTANT_S))
+    _el(servo, "rate_limit", _num(math.radians(SERVO_RATE_LIMIT_DPS)))
+    switch = _el(ch, "switch", name=f"fcs/mxs/{surface}-switch")
+    _el(switch, "default", value=f"fcs/mxs/{surface}-demand-rad")
+    _el(switch, "test", f"{ACTUATOR_SWITCH} == 1", logic="AND",
+        value=f"fcs/mxs/{surface}-servo-rad")
+    _el(switch, "output", output)
+
+
+def _flight_control(root: etree._Element, limit_rad: float,
+                    lateral_limits_rad: tuple[float, float] | None = None) -> None:
+    """Commands -> (optional servo) -> surface positions. With the servo off and JSBSim's norm
+    commands at zero, every stage passes its input through unchanged, to the last bit.
+
+    The aileron and rudder (6-DoF aircraft) go the same way. JSBSim's normalised aileron and
+    rudder commands have the model's signs already (+1: roll right, rudder trailing edge left),
+    so they scale by +limit; the elevator's is opposite and scales by -limit.
+    """
+    fcs = _el(root, "flight_control", name="mxs2")
+    commands = (ELEVATOR_CMD, THROTTLE_CMD, ACTUATOR_SWITCH)
+    if lateral_limits_rad is not None:
+        commands += (AILERON_CMD, RUDDER_CMD)
+    for name in commands:
+        _el(fcs, "property", name, value="0")
+    _surface_channel(fcs, "Pitch", "elevator", ELEVATOR_CMD,
+                     ("fcs/elevator-cmd-norm", "fcs/pitch-trim-cmd-norm"), -limit_rad, ELEVATOR)
+    throttle = _el(fcs, "channel", name="Throttle")
+    thr = _el(throttle, "pure_gain", name="fcs/mxs/throttle-pass")
+    _el(thr, "input", THROTTLE_CMD)
+    _el(thr, "gain", "1")
+    _el(thr, "output", THROTTLE)
+    if lateral_limits_rad is not None:
+        a_lim, r_lim = lateral_limits_rad
+        _surface_channel(fcs, "Roll", "aileron", AILERON_CMD,
+                         ("fcs/aileron-cmd-norm", "fcs/roll-trim-cmd-norm"), a_lim, AILERON)
+        _surface_channel(fcs, "Yaw", "rudder", RUDDER_CMD,
+                         ("fcs/rudder-cmd-norm", "fcs/yaw-trim-cmd-norm"), r_lim, RUDDER)
+
+
 def _serialise(root: etree._Element) -> bytes:
     etree.indent(root, space="  ")
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
@@ -683,11 +767,11 @@ SCENARIOS = {
 LATERAL_SCENARIOS = {
     "mxs2_aileron_roll": ("Aileron roll: full right aileron (+30 deg) from 1 s for 1.07 s, one "
                           "roll to the right, then centred", 5.0,
-                          [(1.0, {AILERON: 30.0}), (2.07, {AILERON: 0.0})]),
+                          [(1.0, {AILERON_CMD: 30.0}), (2.07, {AILERON_CMD: 0.0})]),
     "mxs2_rudder_doublet": ("Rudder doublet: +10 deg then -10 deg for 0.5 s each from 1 s, "
                             "then centred: the Dutch roll", 6.0,
-                            [(1.0, {RUDDER: 10.0}), (1.5, {RUDDER: -10.0}),
-                             (2.0, {RUDDER: 0.0})]),
+                            [(1.0, {RUDDER_CMD: 10.0}), (1.5, {RUDDER_CMD: -10.0}),
+                             (2.0, {RUDDER_CMD: 0.0})]),
 }
 _OUTPUT = ("position/from-start-neu-n-ft", "position/h-sl-ft", "velocities/u-fps",
            "velocities/w-fps", "velocities/q-rad_sec", "attitude/theta-rad", "aero/alpha-rad",
@@ -719,8 +803,8 @@ def script_xml(fits: Fits, name: str) -> bytes:
     for prop, v in physics.INTEGRATORS.items():
         _el(run, "property", prop, value=str(v))
     eta0 = math.radians(trim.elevator_deg)
-    _el(run, "property", ELEVATOR, value=_num(eta0))
-    _el(run, "property", THROTTLE, value=_num(trim.throttle))
+    _el(run, "property", ELEVATOR_CMD, value=_num(eta0))
+    _el(run, "property", THROTTLE_CMD, value=_num(trim.throttle))
     for i, (time, *change) in enumerate(events):
         ev = _el(run, "event", name=f"step {i + 1}")
         _el(ev, "condition", f"simulation/sim-time-sec ge {_num(time)}")
@@ -730,10 +814,10 @@ def script_xml(fits: Fits, name: str) -> bytes:
             continue
         d_eta_deg, eta_deg = change
         if eta_deg is not None:  # absolute elevator with full throttle
-            _el(ev, "set", name=ELEVATOR, value=_num(math.radians(eta_deg)))
-            _el(ev, "set", name=THROTTLE, value="1")
+            _el(ev, "set", name=ELEVATOR_CMD, value=_num(math.radians(eta_deg)))
+            _el(ev, "set", name=THROTTLE_CMD, value="1")
         else:
-            _el(ev, "set", name=ELEVATOR, value=_num(eta0 + math.radians(d_eta_deg)))
+            _el(ev, "set", name=ELEVATOR_CMD, value=_num(eta0 + math.radians(d_eta_deg)))
     out = _el(root, "output", name=f"{name}.csv", type="CSV", rate="100")
     for prop in (*_OUTPUT, *(_LATERAL_OUTPUT if lateral else ())):
         _el(out, "property", prop)

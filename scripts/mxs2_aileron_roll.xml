@@ -14,15 +14,15 @@
     <property value="5">simulation/integrator/rate/translational</property>
     <property value="5">simulation/integrator/position/rotational</property>
     <property value="5">simulation/integrator/position/translational</property>
-    <property value="-0.06798800354">fcs/mxs/elevator-rad</property>
-    <property value="0.2432951151">fcs/mxs/throttle-norm</property>
+    <property value="-0.06798800354">fcs/mxs/elevator-cmd-rad</property>
+    <property value="0.2432951151">fcs/throttle-cmd-norm</property>
     <event name="step 1">
       <condition>simulation/sim-time-sec ge 1</condition>
-      <set name="fcs/mxs/aileron-rad" value="0.5235987756"/>
+      <set name="fcs/mxs/aileron-cmd-rad" value="0.5235987756"/>
     </event>
     <event name="step 2">
       <condition>simulation/sim-time-sec ge 2.07</condition>
-      <set name="fcs/mxs/aileron-rad" value="0"/>
+      <set name="fcs/mxs/aileron-cmd-rad" value="0"/>
     </event>
   </run>
   <output name="mxs2_aileron_roll.csv" type="CSV" rate="100">

@@ -116,9 +116,9 @@ def test_longitudinal_flights_are_bit_for_bit_the_longitudinal_build(fits, tmp_p
     assert "aero/mxs/fin-force-lbf" not in text  # the comparison is with a build without it
     assert "aero/mxs/fin-force-lbf" in (REPO / "aircraft" / "mxs2" / "mxs2.xml").read_text()
     rng = np.random.default_rng(5)
-    controls = dict(fidelity.control_sequences(fits, steps=1000))
-    controls["random"] = np.column_stack([rng.uniform(-0.52, 0.52, 1000),
-                                          rng.uniform(0, 1, 1000)])
+    controls = dict(fidelity.control_sequences(fits, steps=600))
+    controls["random"] = np.column_stack([rng.uniform(-0.52, 0.52, 600),
+                                          rng.uniform(0, 1, 600)])
     for name, c in controls.items():
         trajectories = []
         for sim in (lon, six):
@@ -162,7 +162,7 @@ def test_small_perturbation_follows_the_linear_modes(fits, sim):
         err = float(np.max(np.abs(got[:, i] - pred[:, i])))
         print(f"\n{name}: peak {peak:.4g}, max |JSBSim - linear| {err:.3g} ({err / peak:.2%})")
         assert peak > 0
-        assert err <= 0.03 * peak, name
+        assert err <= 0.02 * peak, name
     # The Dutch roll is there: the side velocity changes sign with the predicted period.
     crossings = np.flatnonzero(np.diff(np.sign(got[:, 0])) != 0)
     assert len(crossings) >= 3

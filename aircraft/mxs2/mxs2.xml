@@ -7,11 +7,19 @@
   elevator airspeed mode: published
   Do not edit: change the fits file and regenerate.
 
-  Controls (write them directly; there is no FCS):
-    fcs/mxs/elevator-rad   elevator angle in rad, POSITIVE = TRAILING EDGE UP, which makes a
+  Controls, through the <flight_control> section below:
+    fcs/mxs/elevator-cmd-rad  elevator command in rad, POSITIVE = TRAILING EDGE UP, which makes a
                  nose-UP pitching moment (opposite to the usual convention). The published
                  agents keep it within +-30 deg; nothing here clips it.
-    fcs/mxs/throttle-norm   throttle, 0..1 (the thrust fit goes negative at low throttle and airspeed).
+    fcs/elevator-cmd-norm, fcs/pitch-trim-cmd-norm  JSBSim's standard commands, added in
+                 with JSBSim's sign: +1 = 30 deg trailing edge DOWN (nose down).
+    fcs/throttle-cmd-norm  throttle, 0..1 (the thrust fit goes negative at low throttle and airspeed).
+    fcs/mxs/actuator-on  0 (default): ideal surfaces, as the published agents flew; 1: the
+                 surfaces go through a servo with a 0.04 s lag and a
+                 600 deg/s rate limit.
+  Surface positions: fcs/mxs/elevator-rad (rad, same sign) and fcs/mxs/throttle-norm.
+  The aerodynamics read air-relative quantities only (true airspeed, alpha, and the
+  aerodynamic pitch rate), so JSBSim's winds, gusts and turbulence act on them.
   Physics: the published longitudinal model and the lateral-directional
   model of the fits file's [lateral] table (jsbsim_mxs.lateral, docs/LATERAL.md). The
   lateral side force is a body-axis force at the reference point (external force
@@ -21,11 +29,15 @@
   radius with gravity 9.80665 m/s2 where the aircraft flies.
   Fly it at dt = 0.0025 s with all four integrators set to 5
   (Adams-Bashforth 4), as jsbsim_mxs and the scripts in scripts/ do.
-  Lateral controls:
-    fcs/mxs/aileron-rad    aileron in rad, (left - right trailing-edge angle) / 2: POSITIVE
-                 rolls RIGHT WING DOWN (positive rolling moment); +-30 deg travel.
-    fcs/mxs/rudder-rad     rudder in rad: POSITIVE gives a positive (rightward) side force and
-                 a negative (nose-left) yawing moment; +-30 deg travel.
+  Lateral controls, through channels like the elevator's:
+    fcs/mxs/aileron-cmd-rad  aileron command in rad, (left - right trailing-edge angle) / 2:
+                 POSITIVE rolls RIGHT WING DOWN (positive rolling moment); servo travel
+                 +-30 deg (the environment holds it there; nothing here clips it).
+    fcs/mxs/rudder-cmd-rad   rudder command in rad: POSITIVE gives a positive (rightward) side force
+                 and a negative (nose-left) yawing moment; servo travel +-30 deg.
+    fcs/aileron-cmd-norm, fcs/roll-trim-cmd-norm, fcs/rudder-cmd-norm, fcs/yaw-trim-cmd-norm
+                 JSBSim's standard commands, added in with the same signs: +1 = full travel.
+  Lateral surface positions: fcs/mxs/aileron-rad and fcs/mxs/rudder-rad (rad, same signs).
 -->
   <fileheader>
     <author>jsbsim-mxs generator</author>
@@ -69,11 +81,93 @@
     </location>
   </mass_balance>
   <ground_reactions/>
+  <flight_control name="mxs2">
+    <property value="0">fcs/mxs/elevator-cmd-rad</property>
+    <property value="0">fcs/throttle-cmd-norm</property>
+    <property value="0">fcs/mxs/actuator-on</property>
+    <property value="0">fcs/mxs/aileron-cmd-rad</property>
+    <property value="0">fcs/mxs/rudder-cmd-rad</property>
+    <channel name="Pitch">
+      <summer name="fcs/mxs/elevator-norm-sum">
+        <input>fcs/elevator-cmd-norm</input>
+        <input>fcs/pitch-trim-cmd-norm</input>
+      </summer>
+      <pure_gain name="fcs/mxs/elevator-norm-rad">
+        <input>fcs/mxs/elevator-norm-sum</input>
+        <gain>-0.5235987756</gain>
+      </pure_gain>
+      <summer name="fcs/mxs/elevator-demand-rad">
+        <input>fcs/mxs/elevator-cmd-rad</input>
+        <input>fcs/mxs/elevator-norm-rad</input>
+      </summer>
+      <actuator name="fcs/mxs/elevator-servo-rad">
+        <input>fcs/mxs/elevator-demand-rad</input>
+        <lag>25</lag>
+        <rate_limit>10.47197551</rate_limit>
+      </actuator>
+      <switch name="fcs/mxs/elevator-switch">
+        <default value="fcs/mxs/elevator-demand-rad"/>
+        <test logic="AND" value="fcs/mxs/elevator-servo-rad">fcs/mxs/actuator-on == 1</test>
+        <output>fcs/mxs/elevator-rad</output>
+      </switch>
+    </channel>
+    <channel name="Throttle">
+      <pure_gain name="fcs/mxs/throttle-pass">
+        <input>fcs/throttle-cmd-norm</input>
+        <gain>1</gain>
+        <output>fcs/mxs/throttle-norm</output>
+      </pure_gain>
+    </channel>
+    <channel name="Roll">
+      <summer name="fcs/mxs/aileron-norm-sum">
+        <input>fcs/aileron-cmd-norm</input>
+        <input>fcs/roll-trim-cmd-norm</input>
+      </summer>
+      <pure_gain name="fcs/mxs/aileron-norm-rad">
+        <input>fcs/mxs/aileron-norm-sum</input>
+        <gain>0.5235987756</gain>
+      </pure_gain>
+      <summer name="fcs/mxs/aileron-demand-rad">
+        <input>fcs/mxs/aileron-cmd-rad</input>
+        <input>fcs/mxs/aileron-norm-rad</input>
+      </summer>
+      <actuator name="fcs/mxs/aileron-servo-rad">
+        <input>fcs/mxs/aileron-demand-rad</input>
+        <lag>25</lag>
+        <rate_limit>10.47197551</rate_limit>
+      </actuator>
+      <switch name="fcs/mxs/aileron-switch">
+        <default value="fcs/mxs/aileron-demand-rad"/>
+        <test logic="AND" value="fcs/mxs/aileron-servo-rad">fcs/mxs/actuator-on == 1</test>
+        <output>fcs/mxs/aileron-rad</output>
+      </switch>
+    </channel>
+    <channel name="Yaw">
+      <summer name="fcs/mxs/rudder-norm-sum">
+        <input>fcs/rudder-cmd-norm</input>
+        <input>fcs/yaw-trim-cmd-norm</input>
+      </summer>
+      <pure_gain name="fcs/mxs/rudder-norm-rad">
+        <input>fcs/mxs/rudder-norm-sum</input>
+        <gain>0.5235987756</gain>
+      </pure_gain>
+      <summer name="fcs/mxs/rudder-demand-rad">
+        <input>fcs/mxs/rudder-cmd-rad</input>
+        <input>fcs/mxs/rudder-norm-rad</input>
+      </summer>
+      <actuator name="fcs/mxs/rudder-servo-rad">
+        <input>fcs/mxs/rudder-demand-rad</input>
+        <lag>25</lag>
+        <rate_limit>10.47197551</rate_limit>
+      </actuator>
+      <switch name="fcs/mxs/rudder-switch">
+        <default value="fcs/mxs/rudder-demand-rad"/>
+        <test logic="AND" value="fcs/mxs/rudder-servo-rad">fcs/mxs/actuator-on == 1</test>
+        <output>fcs/mxs/rudder-rad</output>
+      </switch>
+    </channel>
+  </flight_control>
   <external_reactions>
-    <property value="0">fcs/mxs/elevator-rad</property>
-    <property value="0">fcs/mxs/throttle-norm</property>
-    <property value="0">fcs/mxs/aileron-rad</property>
-    <property value="0">fcs/mxs/rudder-rad</property>
     <force name="thrust" frame="BODY">
       <function name="propulsion/mxs/thrust-lbf">
         <description>Thrust fit T(throttle, airspeed), tabulated in N, along body x through the centre of mass</description>
@@ -6892,7 +6986,7 @@
             </sin>
           </product>
           <product>
-            <property>velocities/q-rad_sec</property>
+            <property>velocities/q-aero-rad_sec</property>
             <value>-1.759350394</value>
           </product>
         </difference>
