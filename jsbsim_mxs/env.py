@@ -129,6 +129,11 @@ def _real(name: str, value: Any) -> float:
 
 class MXSEnv(gym.Env):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "rgb_array"], "render_fps": 100}
+    # What a subclass (the 6-DoF env) may extend: its manoeuvres, their parameters, start keys.
+    env_name: ClassVar[str] = "MXS-v0"
+    manoeuvre_catalogue: ClassVar[tuple[str, ...]] = MANOEUVRES
+    reward_keys: ClassVar[tuple[str, ...]] = _REWARD_KEYS
+    start_keys: ClassVar[tuple[str, ...]] = _START_KEYS
 
     def __init__(self, manoeuvre: str | None = "descent", *,
                  manoeuvres: Sequence[str] | None = None, reduced_observation: bool = False,
@@ -146,9 +151,9 @@ class MXSEnv(gym.Env):
             "gamma_noise": gamma_noise, "max_steps": max_steps, "wind": wind,
             "wind_randomisation": wind_randomisation, "air_data": air_data,
             "actuator": actuator, "render_mode": render_mode, "root": root, **reward_params}
-        unknown = set(reward_params) - set(_REWARD_KEYS)
+        unknown = set(reward_params) - set(self.reward_keys)
         if unknown:
-            raise TypeError(f"MXS-v0 got unknown parameter {sorted(unknown)[0]!r}")
+            raise TypeError(f"{self.env_name} got unknown parameter {sorted(unknown)[0]!r}")
         if manoeuvres is not None:
             if isinstance(manoeuvres, (str, bytes)) or not isinstance(manoeuvres, Sequence):
                 raise ValueError(f"manoeuvres must be a list of manoeuvre names, got "
@@ -158,8 +163,9 @@ class MXSEnv(gym.Env):
                                  f"{list(manoeuvres)!r}")
         names = tuple(manoeuvres) if manoeuvres is not None else (manoeuvre,)
         for name in names:
-            if name not in MANOEUVRES:
-                raise ValueError(f"unknown manoeuvre {name!r}; choose from {', '.join(MANOEUVRES)}")
+            if name not in self.manoeuvre_catalogue:
+                raise ValueError(f"unknown manoeuvre {name!r}; choose from "
+                                 f"{', '.join(self.manoeuvre_catalogue)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
         if start not in ("published", "trim"):
@@ -184,9 +190,8 @@ class MXSEnv(gym.Env):
             raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         self.manoeuvre_names = names
         self.multi = manoeuvres is not None
-        self.rewards: dict[str, Manoeuvre] = {
-            n: make_manoeuvre(n, **{k: v for k, v in reward_params.items()
-                                    if k in MANOEUVRE_PARAMS[n]}) for n in names}
+        self.rewards: dict[str, Manoeuvre] = {n: self._make_manoeuvre(n, reward_params)
+                                              for n in names}
         self.reduced = _flag("reduced_observation", reduced_observation)
         self.air_data = _flag("air_data", air_data)
         self.actuator = _flag("actuator", actuator)
@@ -199,7 +204,7 @@ class MXSEnv(gym.Env):
         self.wind_ranges = (None if wind_randomisation is None
                             else WindRanges(wind_randomisation, "wind_randomisation"))
 
-        self.sim = Simulator(root)
+        self.sim = self._make_simulator(root)
         if start == "trim":
             from .trim import find_trim
 
@@ -252,6 +257,13 @@ class MXSEnv(gym.Env):
         self.__init__(**state["kwargs"])
 
     # --- helpers -----------------------------------------------------------------------------
+    def _make_manoeuvre(self, name: str, params: Mapping[str, Any]) -> Manoeuvre:
+        return make_manoeuvre(name, **{k: v for k, v in params.items()
+                                       if k in MANOEUVRE_PARAMS[name]})
+
+    def _make_simulator(self, root: str | None) -> Simulator:
+        return Simulator(root)
+
     def _observe(self, s: list[float], air: tuple[float, float] | None = None) -> np.ndarray:
         if not (self.reduced or self.multi or self.air_data):
             return np.array(s, dtype=np.float32)
@@ -279,7 +291,7 @@ class MXSEnv(gym.Env):
             st = options["state"]
             if not isinstance(st, Mapping):
                 raise ValueError(f"options['state'] must be a mapping, got {st!r}")
-            bad = sorted(set(st) - set(_START_KEYS))
+            bad = sorted(set(st) - set(self.start_keys))
             if bad or not {"u", "w", "theta"} <= set(st):
                 raise ValueError(f"options['state'] needs u, w, theta (and optionally q, "
                                  f"elevator, throttle); got {sorted(st)}")

@@ -378,6 +378,11 @@ class Simulator:
     def beta(self) -> float:
         return self._get["beta"]()
 
+    @property
+    def bank(self) -> float:
+        """Euler roll angle phi (rad), as JSBSim reports it."""
+        return self._get["phi"]()
+
     def air_velocity3(self) -> tuple[float, float, float]:
         """Air-relative body velocity (u, v, w) in m/s, as JSBSim's aerodynamics see it."""
         g = self._get
