@@ -126,3 +126,16 @@ def test_lateral_start_and_pickling():
         env.reset(options={"state": {"u": 15.0, "w": 0.5, "theta": 0.0, "aileron": 1.0}})
     copy = pickle.loads(pickle.dumps(MXS6Env("roll", y_lim=3.0)))
     assert isinstance(copy, MXS6Env) and copy.rewards["roll"].y_lim == 3.0
+
+
+def test_flight_figure(tmp_path):
+    from jsbsim_mxs.plots3d import REQUIRED, plot_flight_3d
+
+    t = np.arange(1, 101) * 0.01
+    flight = {k: np.zeros_like(t) for k in REQUIRED}
+    flight.update(time=t, x=15 * t, phi=2 * np.pi * t, aileron=np.full_like(t, FULL))
+    out = plot_flight_3d(flight, tmp_path / "f.png", "a roll")
+    assert out.stat().st_size > 20_000
+    del flight["beta"]
+    with pytest.raises(ValueError, match="'beta'"):
+        plot_flight_3d(flight, tmp_path / "g.png")
