@@ -438,6 +438,14 @@ def cross_coupling(result: FitResult, d: TunnelData, fits: Fits,
         f"{v:g}": {k: round(float(np.mean(target[k][lat & clean & z(d.beta) & (d.airspeed == v)])),
                             5) for k in COEFFICIENTS}
         for v in np.unique(d.airspeed[lat])}
+    # Alpha on the lateral loads at zero sideslip and centred controls (pitch session): a
+    # symmetric airframe has none; the range over alpha of each coefficient, per speed.
+    pitch_clean = keep & ~lat & clean
+    out["zero_sideslip_range_over_alpha"] = {
+        f"{v:g}": {k: [round(float(target[k][pitch_clean & (d.airspeed == v)].min()), 4),
+                       round(float(target[k][pitch_clean & (d.airspeed == v)].max()), 4)]
+                   for k in COEFFICIENTS}
+        for v in np.unique(d.airspeed[~lat])}
     out["elevator_at_zero_sideslip_per_deg"] = {
         k: round(math.radians(1.0) * result.elevator_slope[k], 6) for k in COEFFICIENTS}
     # Elevator x sideslip: slope of the remaining residual on sin(beta) elevator.
@@ -653,6 +661,9 @@ def format_report(rep: Report) -> str:
     out.append("  zero-sideslip offsets per m/s: " + "; ".join(
         f"{v}: " + " ".join(f"{k} {x:+.4f}" for k, x in o.items())
         for v, o in c["zero_sideslip_offsets"].items()))
+    out.append("  lateral loads at zero sideslip over alpha -16..14 deg (min..max): " + "; ".join(
+        f"{v} m/s: " + " ".join(f"{k} {lo:+.4f}..{hi:+.4f}" for k, (lo, hi) in r.items())
+        for v, r in c["zero_sideslip_range_over_alpha"].items()))
     out.append("  elevator at zero sideslip, per deg: " + ", ".join(
         f"{k} {x:+.5f}" for k, x in c["elevator_at_zero_sideslip_per_deg"].items()))
     out.append("  elevator x sin(beta) (per rad^2; rms before -> after adding it): " + ", ".join(

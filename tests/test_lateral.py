@@ -282,3 +282,40 @@ def test_lateral_modes_at_15ms(fits, lat):
     # A small positive spiral root (slowly divergent), as the fitted dihedral and fin give.
     assert 0.0 < m["spiral"].eigenvalue.real < 0.1
     assert set(FITTED) < set(LATERAL_KEYS)
+
+
+# --- the tabulated lateral curves ----------------------------------------------------------------
+def _tables_by_var(function: str) -> dict[str, np.ndarray]:
+    from lxml import etree
+
+    doc = etree.parse(str(REPO / "aircraft" / "mxs2" / "mxs2.xml"))
+    (fn,) = doc.xpath(f"//function[@name='{function}']")
+    out = {}
+    for table in fn.iter("table"):
+        var = table.findtext("independentVar")
+        out[var] = np.array(table.findtext("tableData").split(), dtype=float).reshape(-1, 2)
+    return out
+
+
+@pytest.mark.parametrize(("function", "var", "curve", "span_deg"), [
+    ("aero/mxs/wing-stalled", "aero/alpha-rad", "stalled", 180.0),
+    ("aero/mxs/aileron-lbf", "aero/alpha-rad", "aileron_alpha", 180.0),
+    ("aero/mxs/aileron-lbf", "fcs/mxs/aileron-rad", "saturation", 120.0),
+    ("aero/mxs/fin-forward", "aero/mxs/fin-angle-rad", "fin", 120.0),
+])
+def test_lateral_tables_interpolate_the_model(lat, function, var, curve, span_deg):
+    f = {"stalled": lambda a: 1.0 - lat.wing_attached(a), "aileron_alpha": lat.aileron_alpha,
+         "saturation": lat.aileron_saturation, "fin": lat.fin_forward}[curve]
+    pts = _tables_by_var(function)[var]
+    xs, ys = pts[:, 0], pts[:, 1]
+    assert np.all(np.diff(xs) > 0) and 0.0 in xs.tolist()
+    if curve in ("saturation", "fin"):  # odd: a centred control or no sideslip gives exactly 0
+        assert ys[xs.tolist().index(0.0)] == 0.0
+    lo = math.radians(span_deg)
+    assert xs[0] == pytest.approx(-lo, abs=1e-9) and xs[-1] == pytest.approx(lo, abs=1e-9)
+    rng = np.random.default_rng(1)
+    probe = np.concatenate([rng.uniform(-lo, lo, 20_000), 0.5 * (xs[1:] + xs[:-1])])
+    full = float(np.ptp(f(np.linspace(-lo, lo, 100_001))))
+    err = float(np.max(np.abs(np.interp(probe, xs, ys) - f(probe)))) / full
+    print(f"\n{function} [{var}]: {len(xs)} breakpoints, error {err:.2e} of range")
+    assert err < 1e-5
