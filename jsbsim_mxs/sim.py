@@ -180,7 +180,7 @@ class Simulator:
             if not self.has_lateral:
                 raise ValueError("a start with sideslip, roll or yaw rate, bank or lateral "
                                  "controls needs the 6-DoF aircraft")
-            if start.phi != 0.0 and (abs(theta) > math.pi / 2 or wind != CALM):
+            if start.phi != 0.0 and (abs(theta) > math.pi / 2 or not wind.calm):
                 raise ValueError("a banked start must have |pitch| <= 90 deg and no wind")
         # Ground-relative body velocity = air-relative + the wind in body axes (vertical plane).
         c, s_ = math.cos(theta), math.sin(theta)
