@@ -113,7 +113,7 @@ class MXS6Env(MXSEnv):
         return super()._make_manoeuvre(name, params)
 
     def _make_simulator(self, root: str | None) -> Simulator:
-        return Simulator(root, full_attitude=True)
+        return Simulator(root, six_dof=True)
 
     def _start(self, options: dict[str, Any]) -> Start:
         start = super()._start(options)

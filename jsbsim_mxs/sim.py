@@ -31,6 +31,7 @@ THROTTLE = "fcs/throttle-cmd-norm"
 ACTUATOR = "fcs/mxs/actuator-on"
 AILERON = "fcs/mxs/aileron-cmd-rad"    # 6-DoF aircraft only
 RUDDER = "fcs/mxs/rudder-cmd-rad"
+LATERAL_ON = "fcs/mxs/lateral-on"      # 1: the lateral aerodynamics act (the aircraft's default)
 
 _READ = {
     "x": "position/from-start-neu-n-ft", "y": "position/from-start-neu-e-ft",
@@ -103,11 +104,13 @@ class Simulator:
     def __init__(self, root: str | Path | None = None, aircraft: str = AIRCRAFT,
                  frames_per_step: int = physics.FRAMES_PER_STEP,
                  integrators: dict[str, int] | None = None,
-                 full_attitude: bool = False) -> None:
-        """`full_attitude`: the state's quaternion is the full attitude (6-DoF flight), not
-        the one built from the continuous longitudinal pitch."""
+                 six_dof: bool = False) -> None:
+        """`six_dof`: fly the 6-DoF aircraft with its lateral aerodynamics on, and give the
+        state's quaternion of the full attitude. Otherwise (MXS-v0) the lateral aerodynamics
+        are switched off, so the aircraft flies exactly as the longitudinal-only build, in
+        turbulence too, and the quaternion is built from the continuous longitudinal pitch."""
         _silence()
-        self.full_attitude = bool(full_attitude)
+        self.six_dof = bool(six_dof)
         self._quat = (0.0, 0.0, 0.0, 1.0)
         self.root = Path(root) if root is not None else jsbsim_root()
         if not (self.root / "aircraft" / aircraft / f"{aircraft}.xml").is_file():
@@ -146,8 +149,10 @@ class Simulator:
             raise SimulationError("aircraft is missing a property the wrapper needs")
         self._aileron = pm.get_node(AILERON, False)
         self._rudder = pm.get_node(RUDDER, False)
-        self.has_lateral = self._aileron is not None and self._rudder is not None
-        if self.full_attitude and not self.has_lateral:
+        self._lateral_on = pm.get_node(LATERAL_ON, False)
+        self.has_lateral = all(n is not None for n in (self._aileron, self._rudder,
+                                                       self._lateral_on))
+        if self.six_dof and not self.has_lateral:
             raise SimulationError(f"aircraft {aircraft!r} has no aileron and rudder: it is the "
                                   "longitudinal-only build")
         self._pitch = 0.0  # unwrapped pitch, rad
@@ -177,9 +182,9 @@ class Simulator:
         self.h0_ft = (turb.height if turb else physics.START_ALTITUDE_M) / FT
         theta = wrap(start.theta)
         if start.lateral:
-            if not self.has_lateral:
+            if not self.six_dof:
                 raise ValueError("a start with sideslip, roll or yaw rate, bank or lateral "
-                                 "controls needs the 6-DoF aircraft")
+                                 "controls needs Simulator(six_dof=True)")
             if start.phi != 0.0 and (abs(theta) > math.pi / 2 or not wind.calm):
                 raise ValueError("a banked start must have |pitch| <= 90 deg and no wind")
         # Ground-relative body velocity = air-relative + the wind in body axes (vertical plane).
@@ -214,6 +219,7 @@ class Simulator:
         # default integrators, so controls and integrators go on after it.
         self.set_controls(start.elevator, start.throttle)
         if self.has_lateral:
+            self._lateral_on.set_double_value(1.0 if self.six_dof else 0.0)
             self.set_lateral_controls(start.aileron, start.rudder)
         for name, value in self.integrators.items():
             fdm[name] = value
@@ -257,6 +263,8 @@ class Simulator:
         """Aileron (positive rolls right wing down) and rudder (positive: nose left), rad."""
         if not self.has_lateral:
             raise SimulationError("the longitudinal-only aircraft has no aileron or rudder")
+        if not self.six_dof and (aileron != 0.0 or rudder != 0.0):
+            raise SimulationError("lateral controls need Simulator(six_dof=True)")
         self._aileron.set_double_value(aileron)
         self._rudder.set_double_value(rudder)
 
@@ -355,7 +363,7 @@ class Simulator:
     def state(self) -> list[float]:
         """The 13-state as a list of floats (cheaper than an array at this size)."""
         g = self._get
-        if self.full_attitude:
+        if self.six_dof:
             qi, qj, qk, qw = self._attitude_quaternion()
             return [
                 g["x"]() * FT, g["y"]() * FT, (self._h_start_ft - g["h"]()) * FT,

@@ -55,6 +55,9 @@ SERVO_TIME_CONSTANT_S = 0.04
 SERVO_RATE_LIMIT_DPS = 600.0
 AILERON_CMD = "fcs/mxs/aileron-cmd-rad"
 RUDDER_CMD = "fcs/mxs/rudder-cmd-rad"
+#: 1 (default): the lateral aerodynamics act. The longitudinal environment sets 0, so that its
+#: aircraft stays the longitudinal-only one whatever the air does (turbulence has side gusts).
+LATERAL_ON = "fcs/mxs/lateral-on"
 BETA = "aero/beta-rad"
 #: The fin-angle and aileron tables span +-120 deg (the fin angle plus a full rudder stays well
 #: inside); their 4-degree start grid from -120 puts a breakpoint at exactly 0, so a centred
@@ -220,6 +223,8 @@ def _with_lateral(fits: Fits, header: str) -> str:
     fcs/aileron-cmd-norm, fcs/roll-trim-cmd-norm, fcs/rudder-cmd-norm, fcs/yaw-trim-cmd-norm
                  JSBSim's standard commands, added in with the same signs: +1 = full travel.
   Lateral surface positions: {AILERON} and {RUDDER} (rad, same signs).
+    {LATERAL_ON}  1 (default): the lateral aerodynamics act; 0: they are off (exactly
+                 the longitudinal-only aircraft), as the longitudinal environment flies it.
 """
 
 
@@ -493,10 +498,12 @@ def _lateral_functions(aero: etree._Element, fits: Fits, lat: LateralModel,
     """jsbsim_mxs.lateral.LateralModel.loads as JSBSim functions (lbf, lbf ft, fps, slug)."""
     P = lat.p
     first = len(aero)
-    fn = _fn(aero, LATERAL_ACTIVE, "1 unless the flight is exactly symmetric (no side "
-             "velocity, roll or yaw rate, aileron or rudder): every lateral term is then exactly "
-             "0, and the functions below skip their work")
-    gt = _el(fn, "gt")
+    fn = _fn(aero, LATERAL_ACTIVE, f"1 unless {LATERAL_ON} is 0 or the flight is exactly "
+             "symmetric (no side velocity, roll or yaw rate, aileron or rudder): every lateral "
+             "term is then exactly 0, and the functions below skip their work")
+    both = _el(fn, "product")
+    _prop(both, LATERAL_ON)
+    gt = _el(both, "gt")
     sm = _el(gt, "sum")
     for name in (V_AIR, P_AIR, R_AIR, AILERON, RUDDER):
         _prop(_el(sm, "abs"), name)
@@ -719,6 +726,8 @@ def _flight_control(root: etree._Element, limit_rad: float,
         commands += (AILERON_CMD, RUDDER_CMD)
     for name in commands:
         _el(fcs, "property", name, value="0")
+    if lateral_limits_rad is not None:
+        _el(fcs, "property", LATERAL_ON, value="1")
     _surface_channel(fcs, "Pitch", "elevator", ELEVATOR_CMD,
                      ("fcs/elevator-cmd-norm", "fcs/pitch-trim-cmd-norm"), -limit_rad, ELEVATOR)
     throttle = _el(fcs, "channel", name="Throttle")

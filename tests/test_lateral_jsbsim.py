@@ -64,7 +64,13 @@ def _random_states(n: int, seed: int) -> list[dict[str, float]]:
 
 
 @pytest.fixture(scope="module")
-def samples(sim):
+def sim6():
+    return Simulator(six_dof=True)
+
+
+@pytest.fixture(scope="module")
+def samples(sim6):
+    sim = sim6
     states = _random_states(N_STATES, 20250101)
     got, held = zip(*(_loads_at(sim, s) for s in states), strict=True)
     return states, np.array(got), np.array(held)
@@ -90,7 +96,8 @@ def test_loads_match_the_reference_over_the_sphere(fits, samples):
         assert err.max() <= LOAD_BOUND * scale
 
 
-def test_mirror_symmetry_through_jsbsim(sim, samples):
+def test_mirror_symmetry_through_jsbsim(sim6, samples):
+    sim = sim6
     states, got, _ = samples
     mirrored = [dict(s, v=-s["v"], p=-s["p"], r=-s["r"], da=-s["da"], dr=-s["dr"])
                 for s in states[:100]]
@@ -109,9 +116,23 @@ def _longitudinal_only_root(fits, tmp: Path) -> Path:
     return tmp
 
 
+def _fly(sim: Simulator, fits, c: np.ndarray, wind=None) -> np.ndarray:
+    from jsbsim_mxs.wind import CALM
+
+    sim.reload()
+    start = fidelity.published_start(fits)
+    sim.reset(Start(start[2], start[3], start[4], elevator=c[0, 0], throttle=c[0, 1]),
+              wind or CALM, 7)
+    rows = []
+    for eta, tau in c:
+        sim.set_controls(float(eta), float(tau))
+        rows.append(sim.step())
+    return np.array(rows)
+
+
 def test_longitudinal_flights_are_bit_for_bit_the_longitudinal_build(fits, tmp_path):
     lon = Simulator(root=_longitudinal_only_root(fits, tmp_path))
-    six = Simulator()
+    six = Simulator(six_dof=True)   # the lateral aerodynamics on
     text = (tmp_path / "aircraft" / "mxs2" / "mxs2.xml").read_text()
     assert "aero/mxs/fin-force-lbf" not in text  # the comparison is with a build without it
     assert "aero/mxs/fin-force-lbf" in (REPO / "aircraft" / "mxs2" / "mxs2.xml").read_text()
@@ -119,24 +140,36 @@ def test_longitudinal_flights_are_bit_for_bit_the_longitudinal_build(fits, tmp_p
     controls = dict(fidelity.control_sequences(fits, steps=600))
     controls["random"] = np.column_stack([rng.uniform(-0.52, 0.52, 600),
                                           rng.uniform(0, 1, 600)])
+    same = [0, 1, 2, 3, 4, 5, 10, 11, 12]  # all but the quaternion, built differently
     for name, c in controls.items():
-        trajectories = []
-        for sim in (lon, six):
-            sim.reload()
-            start = fidelity.published_start(fits)
-            sim.reset(Start(start[2], start[3], start[4], elevator=c[0, 0], throttle=c[0, 1]))
-            rows = []
-            for eta, tau in c:
-                sim.set_controls(float(eta), float(tau))
-                rows.append(sim.step())
-            trajectories.append(np.array(rows))
-        a, b = trajectories
+        a, b = _fly(lon, fits, c), _fly(six, fits, c)
         assert np.all(np.isfinite(a))
-        assert np.array_equal(a, b), f"{name}: max difference {np.max(np.abs(a - b))}"
+        assert np.array_equal(a[:, same], b[:, same]), (
+            f"{name}: max difference {np.max(np.abs(a[:, same] - b[:, same]))}")
+        # The full-attitude quaternion is the pitch-built one (same hemisphere) to rounding.
+        np.testing.assert_allclose(b[:, 6:10], a[:, 6:10], rtol=0, atol=1e-12)
         assert np.all(b[:, [1, 4, 10, 12]] == 0.0)  # y, v, p, r stay exactly zero
 
 
-def test_small_perturbation_follows_the_linear_modes(fits, sim):
+def test_longitudinal_env_aircraft_ignores_side_gusts(fits, tmp_path):
+    # Turbulence has side gusts: with its lateral aerodynamics switched off (MXS-v0's
+    # Simulator) the 6-DoF aircraft still flies exactly the longitudinal-only build.
+    from jsbsim_mxs.wind import parse_wind
+
+    wind = parse_wind({"turbulence": {"model": "dryden", "severity": "moderate",
+                                      "height": 30.0}}, "wind")
+    c = fidelity.control_sequences(fits, steps=300)["doublet"]
+    lon = _fly(Simulator(root=_longitudinal_only_root(fits, tmp_path)), fits, c, wind)
+    off = _fly(Simulator(), fits, c, wind)
+    on = _fly(Simulator(six_dof=True), fits, c, wind)
+    assert np.array_equal(lon, off)
+    assert np.max(np.abs(lon[:, 12])) > 0  # the gusts do reach the aircraft ...
+    same = [0, 2, 3, 5, 11]
+    assert np.max(np.abs(on[:, same] - lon[:, same])) > 1e-6  # ... and the lateral model acts
+
+
+def test_small_perturbation_follows_the_linear_modes(fits, sim6):
+    sim = sim6
     trim = find_trim(sim, 15.0)
     rep = lateral_modes(fits, 15.0)
     # The JSBSim trim is the reference trim (same equations, tabulated).

@@ -38,6 +38,8 @@
     fcs/aileron-cmd-norm, fcs/roll-trim-cmd-norm, fcs/rudder-cmd-norm, fcs/yaw-trim-cmd-norm
                  JSBSim's standard commands, added in with the same signs: +1 = full travel.
   Lateral surface positions: fcs/mxs/aileron-rad and fcs/mxs/rudder-rad (rad, same signs).
+    fcs/mxs/lateral-on  1 (default): the lateral aerodynamics act; 0: they are off (exactly
+                 the longitudinal-only aircraft), as the longitudinal environment flies it.
 -->
   <fileheader>
     <author>jsbsim-mxs generator</author>
@@ -87,6 +89,7 @@
     <property value="0">fcs/mxs/actuator-on</property>
     <property value="0">fcs/mxs/aileron-cmd-rad</property>
     <property value="0">fcs/mxs/rudder-cmd-rad</property>
+    <property value="1">fcs/mxs/lateral-on</property>
     <channel name="Pitch">
       <summer name="fcs/mxs/elevator-norm-sum">
         <input>fcs/elevator-cmd-norm</input>
@@ -11511,27 +11514,30 @@
       </sum>
     </function>
     <function name="aero/mxs/lateral-active">
-      <description>1 unless the flight is exactly symmetric (no side velocity, roll or yaw rate, aileron or rudder): every lateral term is then exactly 0, and the functions below skip their work</description>
-      <gt>
-        <sum>
-          <abs>
-            <property>velocities/v-aero-fps</property>
-          </abs>
-          <abs>
-            <property>velocities/p-aero-rad_sec</property>
-          </abs>
-          <abs>
-            <property>velocities/r-aero-rad_sec</property>
-          </abs>
-          <abs>
-            <property>fcs/mxs/aileron-rad</property>
-          </abs>
-          <abs>
-            <property>fcs/mxs/rudder-rad</property>
-          </abs>
-        </sum>
-        <value>0</value>
-      </gt>
+      <description>1 unless fcs/mxs/lateral-on is 0 or the flight is exactly symmetric (no side velocity, roll or yaw rate, aileron or rudder): every lateral term is then exactly 0, and the functions below skip their work</description>
+      <product>
+        <property>fcs/mxs/lateral-on</property>
+        <gt>
+          <sum>
+            <abs>
+              <property>velocities/v-aero-fps</property>
+            </abs>
+            <abs>
+              <property>velocities/p-aero-rad_sec</property>
+            </abs>
+            <abs>
+              <property>velocities/r-aero-rad_sec</property>
+            </abs>
+            <abs>
+              <property>fcs/mxs/aileron-rad</property>
+            </abs>
+            <abs>
+              <property>fcs/mxs/rudder-rad</property>
+            </abs>
+          </sum>
+          <value>0</value>
+        </gt>
+      </product>
     </function>
     <function name="aero/mxs/forward-flow">
       <description>H(u/V, 0, k): 1 with the air from ahead, 0 from behind; u/V = cos(alpha) cos(beta)</description>
