@@ -43,8 +43,13 @@ def _config(run: Path, overrides: dict[str, Any] | None = None) -> RunConfig:
     return cfg
 
 
-def _make_env(run: Path, model: Any, cfg: RunConfig):
+def _make_env(run: Path, model: Any, cfg: RunConfig | None = None, **env_overrides: Any):
+    """The run's env, checked against its model; `env_overrides` (env keys, None = keep the
+    run's own) are validated as the config is."""
     from .env import MXSEnv
+
+    if cfg is None:
+        cfg = _config(run, {f"env.{k}": v for k, v in env_overrides.items() if v is not None})
 
     try:
         env = MXSEnv(**cfg.env_kwargs())

@@ -42,6 +42,8 @@ from .config import RunConfig
 from .files import make_folder, write_atomic
 from .runs import RunError
 
+# Checkpoint file names (kept here too for callers written before `jsbsim_mxs.runs`).
+CHECKPOINT_RE = runs.CHECKPOINT_RE
 HEARTBEAT_S = 30.0
 EVAL_SEED = 0  # the evaluation after training starts from the same seeds
 BEST_METRIC = "success rate, then terminal reward (means over manoeuvres)"
@@ -607,7 +609,7 @@ def resume_run(run: Path, *, steps: int | None = None, progress: bool = True,
         meta.pop("error", None)
         meta.update(format=runs.FORMAT, format_version=runs.FORMAT_VERSION,
                     timesteps_planned=total, timesteps_done=start, pid=os.getpid(),
-                    host=socket.gethostname())
+                    host=socket.gethostname(), resumed_from=start_file.name)
         meta["sessions"].append(_session_entry(argv, start, start_file.name))
         runs.append_command(run, argv)
         model.tensorboard_log = str(run / runs.TB)  # the folder may have moved
