@@ -51,7 +51,7 @@ def fly_episode(model: Any, env: Any, *, seed: int | None = 0, deterministic: bo
     summary = {
         "manoeuvre": info["manoeuvre"], "steps": n, "end_reason": info["end_reason"],
         "terminated": bool(terminated), "diverged": bool(info["diverged"]),
-        "success": bool(info.get("success", False)),
+        "success": bool(info.get("success", False)), "terms": dict(info.get("terms") or {}),
         "terminal_reward": float(reward), "episode_reward": float(total),
         "final_state": {**last,
                         "pitch_deg": math.degrees(cols["pitch"][-1]) if n else math.nan,

@@ -43,24 +43,31 @@ def _config(run: Path, overrides: dict[str, Any] | None = None) -> RunConfig:
     return cfg
 
 
+def _env_of(run: Path, cfg: RunConfig):
+    from .env import MXSEnv
+
+    try:
+        return MXSEnv(**cfg.env_kwargs())
+    except (ValueError, TypeError) as exc:
+        raise RunError(f"{run / runs.CONFIG}: the environment refuses it: {exc}") from None
+
+
 def _make_env(run: Path, model: Any, cfg: RunConfig | None = None, **env_overrides: Any):
     """The run's env, checked against its model; `env_overrides` (env keys, None = keep the
     run's own) are validated as the config is."""
-    from .env import MXSEnv
-
     if cfg is None:
         cfg = _config(run, {f"env.{k}": v for k, v in env_overrides.items() if v is not None})
+    env = _env_of(run, cfg)
+    _check_shapes(run, model, env)
+    return env
 
-    try:
-        env = MXSEnv(**cfg.env_kwargs())
-    except (ValueError, TypeError) as exc:
-        raise RunError(f"{run / runs.CONFIG}: the environment refuses it: {exc}") from None
+
+def _check_shapes(run: Path, model: Any, env: Any) -> None:
     if model.observation_space.shape != env.observation_space.shape:
         where = model.folder / "policy.json" if hasattr(model, "spec") else run / runs.MODEL
         raise RunError(f"{where}: observation has {model.observation_space.shape} "
                        f"elements but {run / runs.CONFIG} makes {env.observation_space.shape}: "
                        "model and config do not belong together")
-    return env
 
 
 def _eval_folder(run: Path, name: str = runs.EVAL) -> Path:
@@ -80,21 +87,20 @@ def _stem(csv_name: str) -> str:
     return csv_name[: -len(".csv")] + "_"
 
 
-def figure_plan(run: Path, cfg: RunConfig, csv_names: list[str]) -> list[dict[str, Any]]:
-    """For each eval CSV: the figures drawn from it, their title and waypoints."""
-    names = list(cfg.env["manoeuvres"] or (cfg.env["manoeuvre"],))
+def figure_plan(run: Path, cfg: RunConfig, csv_names: list[str],
+                names: list[str]) -> list[dict[str, Any]]:
+    """For each eval CSV: the figures drawn from it, their title and manoeuvre (`names`: the
+    env's manoeuvre names, the first one's CSV being output.csv)."""
     plan = []
     for csv_name in csv_names:
         stem = _stem(csv_name)
         if csv_name.startswith("link_"):
-            sequence = csv_name[len("link_"):-len(".csv")].split("_")
-            title, waypoints = f"Linked: {' then '.join(sequence)}", None
+            manoeuvre = None  # one per segment, from the CSV's manoeuvre column
+            title = f"Linked: {' then '.join(csv_name[len('link_'):-len('.csv')].split('_'))}"
         else:
             manoeuvre = stem[:-1] if stem else names[0]
             title = f"{cfg.description} — {manoeuvre}"
-            waypoints = (list(cfg.env["waypoints"]) if manoeuvre == "descent"
-                         and cfg.env["waypoints"] else None)
-        plan.append({"csv": csv_name, "title": title, "waypoints": waypoints,
+        plan.append({"csv": csv_name, "title": title, "manoeuvre": manoeuvre,
                      "side": f"{stem}side.png", "traces": f"{stem}traces.png"})
     return plan
 
@@ -105,12 +111,33 @@ def _check_figures(folder: Path, plan: list[dict[str, Any]]) -> None:
             check_output(folder / item[key])
 
 
-def _draw(cols: dict[str, Any], folder: Path, item: dict[str, Any]) -> list[str]:
+def _marks(env: Any, traj: dict[str, Any], item: dict[str, Any]) -> tuple[str, dict]:
+    """The figure's title and the manoeuvre's marks (waypoints, obstacles); for a linked
+    flight each segment's, moved with the segment's re-based position."""
+    if "segment" not in traj:
+        return item["title"], env.rewards[item["manoeuvre"]].marks()
+    seg = np.asarray(traj["segment"])
+    starts = [0, *(np.flatnonzero(seg[1:] != seg[:-1]) + 1).tolist()]
+    names = [str(traj["manoeuvre"][a]) for a in starts]
+    marks: dict[str, list] = {"waypoints": [], "obstacles": []}
+    for a, name in zip(starts, names, strict=True):
+        dx, dz = (0.0, 0.0) if a == 0 else (float(traj["x"][a - 1]), float(traj["z"][a - 1]))
+        own = env.rewards[name].marks()
+        marks["waypoints"] += [(x + dx, z + dz) for x, z in own.get("waypoints", ())]
+        marks["obstacles"] += [(x0 + dx, z0 + dz, x1 + dx, z1 + dz)
+                               for x0, z0, x1, z1 in own.get("obstacles", ())]
+    return f"Linked: {' then '.join(names)}", marks
+
+
+def _draw(cols: dict[str, Any], folder: Path, item: dict[str, Any], env: Any) -> list[str]:
     from .plots import plot_side_view, plot_traces
 
     traj = {k: np.asarray(v) for k, v in cols.items()}
-    plot_side_view(traj, folder / item["side"], title=item["title"], waypoints=item["waypoints"])
-    plot_traces(traj, folder / item["traces"], title=item["title"])
+    title, marks = _marks(env, traj, item)
+    plot_side_view(traj, folder / item["side"], title=title,
+                   waypoints=list(marks.get("waypoints") or []) or None,
+                   obstacles=list(marks.get("obstacles") or []) or None)
+    plot_traces(traj, folder / item["traces"], title=title)
     return [item["side"], item["traces"]]
 
 
@@ -154,7 +181,7 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
     env = _make_env(run, model, cfg)
     names = list(env.manoeuvre_names)
     csv_names = ["output.csv" if i == 0 else f"{m}_output.csv" for i, m in enumerate(names)]
-    plan = figure_plan(run, cfg, csv_names)
+    plan = figure_plan(run, cfg, csv_names, names)
     for name in [*csv_names, "summary.json"]:
         check_output(out / name)
     _check_figures(out, plan)
@@ -191,7 +218,7 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
     # Everything is flown: now write, CSVs and figures first, the summary last.
     for cols, csv_name, item, manoeuvre in zip(firsts, csv_names, plan, names, strict=True):
         trajectory.write_csv(out / csv_name, cols)
-        result["manoeuvres"][manoeuvre]["first_episode"]["figures"] = _draw(cols, out, item)
+        result["manoeuvres"][manoeuvre]["first_episode"]["figures"] = _draw(cols, out, item, env)
     write_atomic(out / "summary.json", json.dumps(result, indent=2, sort_keys=True) + "\n")
     return result
 
@@ -207,18 +234,19 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]
     runs.require_run(run)
     cfg = _config(run)
     out = _eval_folder(run)
-    known = list(cfg.env["manoeuvres"] or (cfg.env["manoeuvre"],))
+    env = _env_of(run, cfg)
+    known = list(env.manoeuvre_names)
     unknown = [m for m in sequence if m not in known]
-    if not cfg.env["manoeuvres"] or unknown:
+    if not env.multi or unknown:
         raise RunError(f"{run / runs.CONFIG}: link needs a multi-manoeuvre run that knows "
                        f"{', '.join(sequence)}; this one flies {', '.join(known)}")
     name = "link_" + "_".join(sequence)
-    plan = figure_plan(run, cfg, [f"{name}.csv"])
+    plan = figure_plan(run, cfg, [f"{name}.csv"], known)
     for target in (f"{name}.csv", f"{name}.json"):
         check_output(out / target)
     _check_figures(out, plan)
     model = runs.load_model(run)
-    env = _make_env(run, model, cfg)
+    _check_shapes(run, model, env)
     parts: list[dict[str, list]] = []
     summaries = []
     offset, t0, state = (0.0, 0.0), 0.0, None
@@ -242,7 +270,7 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]
                  "elevator": env._elevator, "throttle": env._throttle}
     merged = {k: [v for p in parts for v in p[k]] for k in parts[0]}
     trajectory.write_csv(out / f"{name}.csv", merged)
-    figures = _draw(merged, out, plan[0])
+    figures = _draw(merged, out, plan[0], env)
     result = {"sequence": sequence, "segments": summaries, "figures": figures,
               "csv": f"{name}.csv", "seed": seed}
     write_atomic(out / f"{name}.json",
@@ -271,11 +299,12 @@ def redraw(run: Path) -> list[Path]:
         folder.is_dir()) else []
     if not names:
         raise RunError(f"{folder} has no output CSV; run `jsbsim-mxs evaluate {run}` first")
-    plan = figure_plan(run, cfg, names)
+    env = _env_of(run, cfg)  # the manoeuvres' names and marks come from it
+    plan = figure_plan(run, cfg, names, list(env.manoeuvre_names))
     _check_figures(folder, plan)
     trajectories = [trajectory.read_csv(folder / item["csv"]) for item in plan]
     written = []
     for traj, item in zip(trajectories, plan, strict=True):
-        _draw(traj, folder, item)
+        _draw(traj, folder, item, env)
         written += [folder / item["side"], folder / item["traces"]]
     return written
