@@ -52,6 +52,7 @@ def fly_episode(model: Any, env: Any, *, seed: int | None = 0, deterministic: bo
         "manoeuvre": info["manoeuvre"], "steps": n, "end_reason": info["end_reason"],
         "terminated": bool(terminated), "diverged": bool(info["diverged"]),
         "success": bool(info.get("success", False)),
+        "terms": {k: float(v) for k, v in info.get("terms", {}).items()},  # the reward's terms
         "terminal_reward": float(reward), "episode_reward": float(total),
         "final_state": {**last,
                         "pitch_deg": math.degrees(cols["pitch"][-1]) if n else math.nan,
