@@ -609,6 +609,7 @@ def resume_run(run: Path, *, steps: int | None = None, progress: bool = True,
                     timesteps_planned=total, timesteps_done=start, pid=os.getpid(),
                     host=socket.gethostname())
         meta["sessions"].append(_session_entry(argv, start, start_file.name))
+        meta["resumed_from"] = start_file.name  # the latest resume's starting file
         runs.append_command(run, argv)
         model.tensorboard_log = str(run / runs.TB)  # the folder may have moved
         # PPO.load re-seeds every generator with the run's seed and queues that seed for the
