@@ -1,16 +1,24 @@
 """Collect the perched-landing runs into docs/RESULTS.md and docs/figures/perch_*.png.
 
-Reads RUNS/perch-s<SEED>/ (metadata.json, eval/summary.json and figures, as `jsbsim-mxs train
---config examples/perch.toml` writes them), and for each seed also flies ``--episodes``
-deterministic episodes from noisy starts (airspeed 15 ± ``--airspeed-noise`` m/s, flight path
-± ``--gamma-noise`` rad, drawn from seeds 0..N-1) to say how robust the perch is. Writes the
-table between the markers below in docs/RESULTS.md and copies the best seed's figures. The
-*margin* of a flight is its closest approach to the success test, in the test's own units: the
-least over the flight of max(d / radius, V / max_speed, pitch term), so <= 1 is a perch.
-``--iterations RUN ...`` prints the same for other run folders (earlier reward designs) without
-writing anything. Usage:
+Reads RUNS/perch-s<SEED>/ (metadata.json, eval/summary.json, eval/output.csv and figures, as
+`jsbsim-mxs train --config examples/perch.toml` writes them) and measures, per seed:
 
-    python tools/perch_results.py --runs /work/logs/issue12/runs [--out docs] [--episodes 20]
+- the deterministic evaluation from the published start (the project's test of a run): terminal
+  and episode reward, success, end, and the flight's *margin*, its closest approach to the
+  success test in the test's own units: the least over the flight of
+  max(d / radius, V / max_speed, pitch term), so <= 1 is a perch;
+- how often it perches: the stochastic policy (actions sampled, as in training) over
+  ``--episodes`` episodes from the published start (env and torch seeds 0..N-1); the
+  deterministic policy from noisy starts (airspeed 15 ± ``--airspeed-noise`` m/s, flight
+  path ± ``--gamma-noise`` rad, seeds 0..N-1); and which checkpoints' deterministic flights
+  perch;
+- with RUN/robustness/robustness.json (`jsbsim-mxs robustness RUN`), perches per level.
+
+Writes the tables between the markers below in docs/RESULTS.md and copies the best seed's
+figures. ``--iterations RUN ...`` prints the first table for other run folders (earlier reward
+designs, whose configs hold other keys) and writes nothing. Usage:
+
+    python tools/perch_results.py --runs /work/logs/issue12/runs [--out docs] [--episodes 50]
     python tools/perch_results.py --iterations RUN [RUN ...]
 """
 
@@ -19,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import shutil
 import tomllib
 from pathlib import Path
@@ -26,21 +35,6 @@ from pathlib import Path
 import numpy as np
 
 BEGIN, END = "<!-- perch: begin (tools/perch_results.py) -->", "<!-- perch: end -->"
-
-
-def noisy_success(run: Path, episodes: int, airspeed_noise: float, gamma_noise: float
-                  ) -> tuple[int, list[str]]:
-    """Successes over ``episodes`` noisy starts, and the end reasons seen."""
-    from jsbsim_mxs.evaluate import _make_env, fly_episode, load_model
-
-    model = load_model(run)
-    env = _make_env(run, model, airspeed_noise=airspeed_noise, gamma_noise=gamma_noise)
-    wins, reasons = 0, set()
-    for seed in range(episodes):
-        _, summary = fly_episode(model, env, seed=seed)
-        wins += summary["success"]
-        reasons.add(summary["end_reason"])
-    return wins, sorted(reasons)
 
 
 def flight_margin(run: Path) -> dict:
@@ -56,6 +50,7 @@ def flight_margin(run: Path) -> dict:
     lo, hi = (math.radians(env.get(k, d)) for k, d in (("min_pitch_deg", 45.0),
                                                        ("max_pitch_deg", 135.0)))
     t = trajectory.read_csv(run / "eval" / "output.csv")
+    q_least = math.degrees(float(t["q"].min()))
     d = np.hypot(t["x"] - xp, t["z"] - zp)
     v = np.sqrt(t["u"] ** 2 + t["v"] ** 2 + t["w"] ** 2)
     excess = np.maximum(np.maximum(lo - t["pitch"], t["pitch"] - hi), 0.0)
@@ -63,7 +58,7 @@ def flight_margin(run: Path) -> dict:
     margin = np.maximum(np.maximum(d / radius, v / vmax), pitch_term)
     i = int(margin.argmin())
     return {"margin": float(margin[i]), "t": float(t["time"][i]), "d": float(d[i]),
-            "v": float(v[i]), "pitch": math.degrees(t["pitch"][i])}
+            "v": float(v[i]), "pitch": math.degrees(t["pitch"][i]), "q_least": q_least}
 
 
 def _margin_text(m: dict) -> str:
@@ -71,55 +66,95 @@ def _margin_text(m: dict) -> str:
             f"pitch {m['pitch']:.0f}°")
 
 
+def evaluation(run: Path) -> dict:
+    """The deterministic evaluation that training wrote (eval/), with its margin."""
+    meta = json.loads((run / "metadata.json").read_text())
+    first = json.loads((run / "eval" / "summary.json").read_text())["manoeuvres"]["perch"][
+        "first_episode"]
+    return {"run": run, "seed": meta["seed"], "steps": meta["timesteps_done"],
+            "wall_min": meta["wall_time_s"] / 60, "steps_per_s": meta["steps_per_s"],
+            "terminal": first["terminal_reward"], "episode": first["episode_reward"],
+            "success": first["success"], "end": first["end_reason"], "n": first["steps"],
+            "margin": flight_margin(run)}
+
+
+def training_curve(run: Path) -> tuple[float, int, float]:
+    """Largest and last mean episode reward of training (TensorBoard rollout/ep_rew_mean, over
+    SB3's last 100 episodes), with the step of the largest."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    files = sorted((run / "tb").rglob("events.out.tfevents.*"))
+    acc = EventAccumulator(str(files[-1]))
+    acc.Reload()
+    points = [(e.value, e.step) for e in acc.Scalars("rollout/ep_rew_mean")]
+    best = max(points)
+    return best[0], best[1], points[-1][0]
+
+
+def perch_counts(run: Path, args: argparse.Namespace) -> dict:
+    """Perches of the stochastic policy, of the deterministic one from noisy starts, and of each
+    checkpoint's deterministic flight from the published start."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from jsbsim_mxs.evaluate import _make_env, fly_episode, load_model
+
+    model = load_model(run)
+    env = _make_env(run, model)
+    stochastic = 0
+    for k in range(args.episodes):
+        torch.manual_seed(k)  # the sampled actions come from torch's generator
+        stochastic += fly_episode(model, env, seed=k, deterministic=False)[1]["success"]
+    noisy_env = _make_env(run, model, airspeed_noise=args.airspeed_noise,
+                          gamma_noise=args.gamma_noise)
+    noisy = sum(fly_episode(model, noisy_env, seed=k)[1]["success"] for k in range(args.episodes))
+    checkpoints = []
+    for path in (run / "checkpoints").glob("ckpt_*_steps.zip"):
+        steps = int(re.search(r"ckpt_(\d+)_steps", path.name).group(1))
+        _, summary = fly_episode(PPO.load(path, device="cpu"), env, seed=0)
+        checkpoints.append((steps, summary["success"]))
+    std = model.policy.log_std.exp().tolist()  # the final action noise: elevator rate, throttle
+    return {"stochastic": stochastic, "noisy": noisy, "checkpoints": sorted(checkpoints),
+            "std": std, "curve": training_curve(run)}
+
+
 def iterations(runs: list[Path]) -> str:
     lines = ["| run | steps | end | episode reward | best margin (≤ 1 perches) |",
              "| --- | --- | --- | --- | --- |"]
     for run in runs:
-        meta = json.loads((run / "metadata.json").read_text())
-        first = json.loads((run / "eval" / "summary.json").read_text())["manoeuvres"]["perch"][
-            "first_episode"]
-        lines.append(f"| {run.name} | {meta['timesteps_done']:,} | {first['end_reason']} "
-                     f"({first['steps'] / 100:.2f} s) | {first['episode_reward']:.1f} | "
-                     f"{_margin_text(flight_margin(run))} |")
+        r = evaluation(run)
+        lines.append(f"| {run.name} | {r['steps']:,} | {r['end']} ({r['n'] / 100:.2f} s) | "
+                     f"{r['episode']:.1f} | {_margin_text(r['margin'])} |")
     return "\n".join(lines)
 
 
-def row(run: Path, args: argparse.Namespace) -> dict:
-    meta = json.loads((run / "metadata.json").read_text())
-    first = json.loads((run / "eval" / "summary.json").read_text())["manoeuvres"]["perch"][
-        "first_episode"]
-    f = first["final_state"]
-    wins, reasons = noisy_success(run, args.episodes, args.airspeed_noise, args.gamma_noise)
-    return {
-        "run": run, "seed": meta["seed"], "steps": meta["timesteps_done"],
-        "wall_min": meta["wall_time_s"] / 60, "steps_per_s": meta["steps_per_s"],
-        "terminal": first["terminal_reward"], "episode": first["episode_reward"],
-        "success": first["success"], "end": first["end_reason"], "n": first["steps"],
-        "distance": first["terms"].get("distance", math.nan),
-        "speed": math.sqrt(f["u"] ** 2 + f["w"] ** 2), "pitch": f["pitch_deg"],
-        "wins": wins, "reasons": reasons, "margin": flight_margin(run),
-    }
-
-
-def table(rows: list[dict], args: argparse.Namespace) -> str:
-    lines = [
-        f"| seed | steps | wall time | steps/s | terminal reward | episode reward | success | end "
-        f"| end state | best margin (≤ 1 perches) | noisy starts: successes of {args.episodes} |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
-    ]
+def tables(rows: list[dict], counts: list[dict], args: argparse.Namespace) -> str:
+    out = ["| seed | steps | wall time | steps/s | terminal reward | episode reward | success "
+           "| end | best margin (≤ 1 perches) | least pitch rate |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
-        lines.append(
-            f"| {r['seed']} | {r['steps']:,} | {r['wall_min']:.1f} min | {r['steps_per_s']:.0f} "
-            f"| {r['terminal']:.3f} | {r['episode']:.3f} | {'yes' if r['success'] else 'no'} "
-            f"| {r['end']} ({r['n'] / 100:.2f} s) | {r['distance']:.2f} m from the perch, "
-            f"{r['speed']:.2f} m/s, pitch {r['pitch']:.1f}° | {_margin_text(r['margin'])} "
-            f"| {r['wins']} "
-            f"({', '.join(r['reasons'])}) |")
-    return "\n".join(lines)
+        out.append(f"| {r['seed']} | {r['steps']:,} | {r['wall_min']:.1f} min | "
+                   f"{r['steps_per_s']:.0f} | {r['terminal']:.3f} | {r['episode']:.3f} | "
+                   f"{'yes' if r['success'] else 'no'} | {r['end']} ({r['n'] / 100:.2f} s) | "
+                   f"{_margin_text(r['margin'])} | {r['margin']['q_least']:.0f}°/s |")
+    n = args.episodes
+    out += ["", f"| seed | stochastic policy: perches of {n} | deterministic, noisy starts: "
+            f"perches of {n} | checkpoints whose deterministic flight perches | final action "
+            "std (elevator rate rad/s, throttle) | training mean episode reward: largest (at) "
+            "and last |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for r, c in zip(rows, counts, strict=True):
+        good = [f"{s // 1000}k" for s, ok in c["checkpoints"] if ok]
+        top, at, last = c["curve"]
+        out.append(f"| {r['seed']} | {c['stochastic']} | {c['noisy']} | "
+                   f"{', '.join(good) or 'none'} of {len(c['checkpoints'])} | "
+                   f"{c['std'][0]:.2f}, {c['std'][1]:.2f} | {top:.0f} ({at // 1000}k), "
+                   f"{last:.0f} |")
+    return "\n".join(out)
 
 
 def robustness_table(rows: list[dict]) -> str:
-    """Success per level of `jsbsim-mxs robustness` (RUN/robustness/robustness.json), if every
+    """Perches per level of `jsbsim-mxs robustness` (RUN/robustness/robustness.json), if every
     seed has one; else ""."""
     found = [r["run"] / "robustness" / "robustness.json" for r in rows]
     if not all(p.is_file() for p in found):
@@ -141,7 +176,7 @@ def main() -> None:
     ap.add_argument("--runs", type=Path)
     ap.add_argument("--iterations", type=Path, nargs="+", metavar="RUN")
     ap.add_argument("--out", type=Path, default=Path("docs"))
-    ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--airspeed-noise", type=float, default=1.0)
     ap.add_argument("--gamma-noise", type=float, default=0.1)
     args = ap.parse_args()
@@ -153,16 +188,18 @@ def main() -> None:
     runs = sorted(p for p in args.runs.glob("perch-s*") if (p / "eval" / "summary.json").is_file())
     if not runs:
         raise SystemExit(f"no finished perch-s* runs under {args.runs}")
-    rows = sorted((row(run, args) for run in runs), key=lambda r: r["seed"])
-    best = max(rows, key=lambda r: (r["success"], r["wins"], r["episode"]))
-    text = table(rows, args)
+    rows = sorted((evaluation(run) for run in runs), key=lambda r: r["seed"])
+    counts = [perch_counts(r["run"], args) for r in rows]
+    best = max(zip(rows, counts, strict=True),
+               key=lambda rc: (rc[0]["success"], rc[1]["stochastic"], rc[0]["episode"]))[0]
+    text = tables(rows, counts, args)
     rob = robustness_table(rows)
     if rob:
         text += ("\n\nThe robustness ladder (`jsbsim-mxs robustness RUN`, default ladder, 50 "
-                 "seeded episodes per level), perches per level:\n\n" + rob)
-    text += (f"\n\nBest seed: {best['seed']} (figures below). Noisy starts: airspeed 15 ± "
-             f"{args.airspeed_noise:g} m/s and flight path ± {args.gamma_noise:g} rad, "
-             f"uniform, seeds 0..{args.episodes - 1}, deterministic policy.\n"
+                 "seeded episodes per level, deterministic policy), perches per level:\n\n" + rob)
+    text += (f"\n\nNoisy starts: airspeed 15 ± {args.airspeed_noise:g} m/s and flight path "
+             f"± {args.gamma_noise:g} rad, uniform. Best seed: {best['seed']}; its deterministic "
+             "evaluation flight:\n\n"
              "![Perch side](figures/perch_side.png)\n![Perch traces](figures/perch_traces.png)")
     figures = args.out / "figures"
     for name in ("side", "traces"):
