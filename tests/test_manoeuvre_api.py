@@ -366,7 +366,8 @@ def test_train_and_evaluate_a_user_manoeuvre_through_the_cli(tmp_path):
                            "--episodes", "2"], capture_output=True, text=True, timeout=300,
                           cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(REPO)})
     assert done.returncode == 0, done.stderr
-    assert re.search(r"^hold_level: terminal reward .* of 2 succeeded$", done.stdout, re.M)
+    line = r"^hold_level: terminal reward .* over 2 episode\(s\), success \d+%"
+    assert re.search(line, done.stdout, re.M)
     summary = json.loads((out / "eval" / "summary.json").read_text())
     result = summary["manoeuvres"]["hold_level"]
     first = result["first_episode"]
