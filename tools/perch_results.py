@@ -95,23 +95,25 @@ def perch_counts(run: Path, args: argparse.Namespace) -> dict:
     """Perches of the stochastic policy, of the deterministic one from noisy starts, and of each
     checkpoint's deterministic flight from the published start."""
     import torch
-    from stable_baselines3 import PPO
 
-    from jsbsim_mxs.evaluate import _make_env, fly_episode, load_model
+    from jsbsim_mxs import runs
+    from jsbsim_mxs.env import MXSEnv
+    from jsbsim_mxs.episodes import fly_episode
 
-    model = load_model(run)
-    env = _make_env(run, model)
+    model = runs.load_model(run)
+    cfg = runs.load_config(run)
+    env = MXSEnv(**cfg.env_kwargs())
     stochastic = 0
     for k in range(args.episodes):
         torch.manual_seed(k)  # the sampled actions come from torch's generator
         stochastic += fly_episode(model, env, seed=k, deterministic=False)[1]["success"]
-    noisy_env = _make_env(run, model, airspeed_noise=args.airspeed_noise,
-                          gamma_noise=args.gamma_noise)
+    noisy_env = MXSEnv(**cfg.with_overrides({"env.airspeed_noise": args.airspeed_noise,
+                                             "env.gamma_noise": args.gamma_noise}).env_kwargs())
     noisy = sum(fly_episode(model, noisy_env, seed=k)[1]["success"] for k in range(args.episodes))
     checkpoints = []
     for path in (run / "checkpoints").glob("ckpt_*_steps.zip"):
         steps = int(re.search(r"ckpt_(\d+)_steps", path.name).group(1))
-        _, summary = fly_episode(PPO.load(path, device="cpu"), env, seed=0)
+        _, summary = fly_episode(runs.load_model(run, f"checkpoints/{path.name}"), env, seed=0)
         checkpoints.append((steps, summary["success"]))
     std = model.policy.log_std.exp().tolist()  # the final action noise: elevator rate, throttle
     return {"stochastic": stochastic, "noisy": noisy, "checkpoints": sorted(checkpoints),
