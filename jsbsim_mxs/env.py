@@ -87,7 +87,7 @@ import numpy as np
 
 from . import physics
 from .fits import FitsError, load_fits
-from .rewards import MANOEUVRE_PARAMS, MANOEUVRES, Manoeuvre, StepState, make_manoeuvre
+from .manoeuvres import Manoeuvre, StepState, build_manoeuvres
 from .sim import Simulator, Start
 from .wind import Wind, WindRanges, parse_wind
 
@@ -103,7 +103,6 @@ _HIGH_LIST = _HIGH.tolist()
 _le = operator.le
 REDUCED = (0, 2, 3, 5, 7, 9, 11)  # x, z, u, w, qj, qw, q within the 13-state
 STATE_NAMES = ("x", "y", "z", "u", "v", "w", "qi", "qj", "qk", "qw", "p", "q", "r")
-_REWARD_KEYS = ("x_lim", "u_lim", "w_climb", "w_theta", "w_wp", "waypoints", "hover_steps")
 _RESET_OPTIONS = ("state", "manoeuvre", "wind")
 _START_KEYS = ("u", "w", "theta", "q", "elevator", "throttle")
 MAX_ANGLE_NOISE = 0.5  # rad: beyond it a "trim" start means little
@@ -146,9 +145,6 @@ class MXSEnv(gym.Env):
             "gamma_noise": gamma_noise, "max_steps": max_steps, "wind": wind,
             "wind_randomisation": wind_randomisation, "air_data": air_data,
             "actuator": actuator, "render_mode": render_mode, "root": root, **reward_params}
-        unknown = set(reward_params) - set(_REWARD_KEYS)
-        if unknown:
-            raise TypeError(f"MXS-v0 got unknown parameter {sorted(unknown)[0]!r}")
         if manoeuvres is not None:
             if isinstance(manoeuvres, (str, bytes)) or not isinstance(manoeuvres, Sequence):
                 raise ValueError(f"manoeuvres must be a list of manoeuvre names, got "
@@ -156,10 +152,10 @@ class MXSEnv(gym.Env):
             if not manoeuvres or len(set(manoeuvres)) != len(manoeuvres):
                 raise ValueError(f"manoeuvres must be a non-empty list of distinct names, got "
                                  f"{list(manoeuvres)!r}")
-        names = tuple(manoeuvres) if manoeuvres is not None else (manoeuvre,)
-        for name in names:
-            if name not in MANOEUVRES:
-                raise ValueError(f"unknown manoeuvre {name!r}; choose from {', '.join(MANOEUVRES)}")
+        # Names, "module:Class" or "file.py:Class" specs, or classes (jsbsim_mxs.manoeuvres).
+        self.rewards: dict[str, Manoeuvre] = build_manoeuvres(
+            tuple(manoeuvres) if manoeuvres is not None else (manoeuvre,), reward_params)
+        names = tuple(self.rewards)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
         if start not in ("published", "trim"):
@@ -184,9 +180,6 @@ class MXSEnv(gym.Env):
             raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         self.manoeuvre_names = names
         self.multi = manoeuvres is not None
-        self.rewards: dict[str, Manoeuvre] = {
-            n: make_manoeuvre(n, **{k: v for k, v in reward_params.items()
-                                    if k in MANOEUVRE_PARAMS[n]}) for n in names}
         self.reduced = _flag("reduced_observation", reduced_observation)
         self.air_data = _flag("air_data", air_data)
         self.actuator = _flag("actuator", actuator)
