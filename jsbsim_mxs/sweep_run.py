@@ -113,7 +113,7 @@ class _Watcher:
         self.done = {int(r["timesteps"]) for r in read_curve(folder)}
 
     def new_rows(self, final: bool = False) -> list[dict[str, float]]:
-        from .train import CHECKPOINT_RE
+        from .runs import CHECKPOINT_RE
 
         found = []
         for p in (self.folder / "checkpoints").glob("ckpt_*_steps.zip"):

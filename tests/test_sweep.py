@@ -217,7 +217,8 @@ def test_ctrl_c_checkpoints_every_trial_and_the_same_command_resumes(
         meta = json.loads((t / "metadata.json").read_text())
         assert meta["timesteps_done"] >= 4096
         if states[t.name] == INTERRUPTED:
-            assert meta["resumed_from"].startswith("ckpt_")
+            resumed = [s.get("resumed_from") or "" for s in meta.get("sessions", [meta])]
+            assert any("ckpt_" in r for r in resumed), meta
     assert len(list(csv.DictReader((out / "trials.csv").open()))) == 2
 
 
