@@ -14,12 +14,12 @@ Ray itself is only touched by :mod:`jsbsim_mxs.sweep_run`; the tables and figure
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import itertools
 import json
 import math
 import re
+import statistics
 import tomllib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -440,8 +440,6 @@ def _check_space(sweep: Sweep, fail: Any) -> None:
 FINISHED, STOPPED, INTERRUPTED, PENDING = "finished", "early-stopped", "interrupted", "pending"
 UNEVALUATED = "unevaluated"  # trained to the end, stopped during the evaluation after it
 EARLY_STOPPED_FILE = "early_stopped.json"  # written by the sweep when ASHA stops a trial
-CURVE_FILE = "sweep_curve.csv"  # the evaluation metric during training, one row per evaluation
-_CURVE_COLUMNS = ("timesteps", "terminal_reward", "success")
 
 
 def trials_folder(out: Path) -> Path:
@@ -471,9 +469,31 @@ def _read_json(path: Path) -> dict[str, Any]:
 
 
 def read_curve(folder: Path) -> list[dict[str, float]]:
-    """The evaluations a trial reported, oldest first (empty if none)."""
-    path = folder / CURVE_FILE
-    if not path.is_file():
+    """The trial's evaluations during training (the run's evaluations.csv), oldest first: per
+    evaluation the terminal reward (mean over the run's manoeuvres) and success (the mean of
+    their success rates). A step count evaluated again after a resume counts once, as last."""
+    from .runs import read_evaluations
+
+    try:
+        rows = read_evaluations(folder)
+    except (OSError, ValueError):
         return []
-    with path.open(newline="") as fh:
-        return [{k: float(row[k]) for k in _CURVE_COLUMNS} for row in csv.DictReader(fh)]
+    latest: dict[tuple[int, str], dict[str, str]] = {}
+    for row in rows:
+        try:
+            latest[(int(float(row["timesteps"])), row["manoeuvre"])] = row
+        except (KeyError, ValueError):
+            continue
+    by_steps: dict[int, list[dict[str, str]]] = {}
+    for (steps, _), row in sorted(latest.items()):
+        by_steps.setdefault(steps, []).append(row)
+    out = []
+    for steps, group in sorted(by_steps.items()):
+        try:
+            out.append({"timesteps": float(steps),
+                        "terminal_reward": statistics.fmean(float(r["terminal_reward_mean"])
+                                                            for r in group),
+                        "success": statistics.fmean(float(r["success_rate"]) for r in group)})
+        except (KeyError, ValueError):
+            continue
+    return out

@@ -20,7 +20,6 @@ at once. A second Ctrl-C stops at once.
 from __future__ import annotations
 
 import contextlib
-import csv
 import json
 import os
 import shutil
@@ -33,8 +32,6 @@ from pathlib import Path
 from typing import Any
 
 from .sweep import (
-    _CURVE_COLUMNS,
-    CURVE_FILE,
     EARLY_STOPPED_FILE,
     FINISHED,
     INTERRUPTED,
@@ -67,84 +64,16 @@ def ray_available() -> bool:
 # --- inside a Ray worker: one trial ---------------------------------------------------------
 
 
-def evaluate_policy(path: Path, cfg: Any) -> dict[str, float]:
-    """The deterministic evaluation of a saved model from the published start: terminal reward
-    (mean over the run's manoeuvres) and success (the fraction of them that succeed)."""
-    import torch
-    from stable_baselines3 import PPO
-
-    from .env import MXSEnv
-    from .evaluate import fly_episode
-
-    torch.set_num_threads(1)
-    model = PPO.load(path, device="cpu")
-    env = MXSEnv(**cfg.env_kwargs())
-    rewards, wins = [], []
-    for name in env.manoeuvre_names:
-        _, s = fly_episode(model, env, seed=0, options={"manoeuvre": name} if env.multi else None)
-        rewards.append(s["terminal_reward"])
-        wins.append(float(s["success"]))
-    env.close()
-    return {"terminal_reward": statistics.fmean(rewards), "success": statistics.fmean(wins)}
-
-
-def _append_curve(folder: Path, row: dict[str, float]) -> None:
-    path = folder / CURVE_FILE
-    new = not path.is_file()
-    with path.open("a", newline="") as fh:
-        w = csv.writer(fh)
-        if new:
-            w.writerow(_CURVE_COLUMNS)
-        w.writerow([int(row["timesteps"]), repr(row["terminal_reward"]), repr(row["success"])])
-
-
-def _drop_curve_rows(folder: Path, steps: int) -> None:
-    rows = [r for r in read_curve(folder) if int(r["timesteps"]) != steps]
-    (folder / CURVE_FILE).unlink()
-    for r in rows:
-        _append_curve(folder, r)
-
-
 class _Watcher:
-    """Evaluates each new checkpoint of a running trial, and the final model."""
+    """The new rows of a running trial's evaluations during training (made by the trainer)."""
 
     def __init__(self, folder: Path, cfg: Any) -> None:
-        self.folder, self.cfg = folder, cfg
+        self.folder = folder
         self.done = {int(r["timesteps"]) for r in read_curve(folder)}
 
     def new_rows(self, final: bool = False) -> list[dict[str, float]]:
-        from .runs import CHECKPOINT_RE
-
-        found = []
-        for p in (self.folder / "checkpoints").glob("ckpt_*_steps.zip"):
-            m = CHECKPOINT_RE.search(p.name)
-            if m and int(m.group(1)) not in self.done:
-                found.append((int(m.group(1)), p))
-        # Only the newest: an evaluation must not fall behind the training it watches, and
-        # the metric goes to Tune in step order.
-        found = sorted(found)
-        self.done.update(steps for steps, _ in found[:-1])
-        found = found[-1:]
-        if final and (self.folder / "model.zip").is_file():
-            # The last point is the final model, which a checkpoint of the same step count taken
-            # before the last update is not.
-            meta = json.loads((self.folder / "metadata.json").read_text())
-            steps = int(meta["timesteps_done"])
-            found = [f for f in found if f[0] != steps]
-            found.append((steps, self.folder / "model.zip"))
-            if steps in self.done:
-                self.done.discard(steps)
-                _drop_curve_rows(self.folder, steps)
-        rows = []
-        for steps, path in sorted(found):
-            time.sleep(0.05)  # a checkpoint appearing now may still be being written
-            try:
-                row = {"timesteps": float(steps), **evaluate_policy(path, self.cfg)}
-            except Exception:
-                continue
-            self.done.add(steps)
-            _append_curve(self.folder, row)
-            rows.append(row)
+        rows = [r for r in read_curve(self.folder) if int(r["timesteps"]) not in self.done]
+        self.done.update(int(r["timesteps"]) for r in rows)
         return rows
 
 

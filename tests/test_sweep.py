@@ -28,6 +28,7 @@ seeds = [0, 1]
 [set]
 "train.timesteps" = {steps}
 "train.checkpoint_every" = {every}
+"train.eval_every" = {every}
 "ppo.n_steps" = 256
 "ppo.batch_size" = 64
 
