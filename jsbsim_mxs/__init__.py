@@ -8,16 +8,20 @@ Importing the package registers with Gymnasium:
 - `jsbsim_mxs/RunA-v0` ... `RunG-v0`: the paper's runs, the preset's env settings as the id's
   kwargs, so tools that make envs from an id alone (rl-zoo3's evaluation env) get the right
   spaces.
+- `jsbsim_mxs/MXS6-v0`: the six-degree-of-freedom environment (docs/LATERAL.md).
 
 All have `max_episode_steps` = the env's own step limit (1000 = 10 s).
 
-It also registers the four published manoeuvres with the manoeuvre API
+It also registers the four published manoeuvres and the 6-DoF `roll` with the manoeuvre API
 (`jsbsim_mxs.manoeuvres`, docs/MANOEUVRE-API.md).
 """
 
 __version__ = "0.1.0"
 
-from . import rewards  # noqa: F401 - registers the published four
+from . import (
+    rewards,  # noqa: F401 - registers the published four
+    rewards_lateral,  # noqa: F401 - registers roll (6-DoF)
+)
 from .manoeuvres import (
     Manoeuvre,
     ManoeuvreError,
@@ -49,6 +53,9 @@ def _register() -> None:
     entry = "jsbsim_mxs.env:MXSEnv"
     if "jsbsim_mxs/MXS-v0" not in registry:
         register(id="jsbsim_mxs/MXS-v0", entry_point=entry)
+    if "jsbsim_mxs/MXS6-v0" not in registry:
+        register(id="jsbsim_mxs/MXS6-v0", entry_point="jsbsim_mxs.env6:MXS6Env",
+                 max_episode_steps=1000)
     for manoeuvre, label in MANOEUVRE_IDS.items():
         env_id = f"jsbsim_mxs/{label}-v0"
         if env_id not in registry:

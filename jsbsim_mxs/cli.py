@@ -13,6 +13,7 @@ from .fits import FitsError, load_fits
 
 EPILOG = """examples:
   jsbsim-mxs generate --check          are the committed aircraft files up to date?
+  jsbsim-mxs fit-lateral --data ../shared/wind_tunnel/mxs2_lateral.csv --write
   jsbsim-mxs trim --airspeed 15        the JSBSim model's level-flight trim
   jsbsim-mxs replay controls.csv --out states.csv
   jsbsim-mxs validate                  JSBSim against the reference equations
@@ -77,6 +78,53 @@ def cmd_generate(args: argparse.Namespace) -> int:
             print(f"wrote     {path} ({len(content):,} bytes)")
         else:
             print(f"unchanged {path}")
+    return 0
+
+
+def cmd_fit_lateral(args: argparse.Namespace) -> int:
+    from . import lateral_fit
+    from .fits import default_fits_path
+
+    data = Path(args.data) if args.data else lateral_fit.default_data_path()
+    if not args.data and not data.is_file():
+        raise UsageError(f"no --data given and the shared tunnel file {data} is not there")
+    fits_path = Path(args.fits) if args.fits else default_fits_path()
+    fits = load_fits(fits_path)
+
+    def progress(iteration: int, cost: float) -> None:
+        print(f"  iteration {iteration:3d}: weighted cost {cost:.6g}", file=sys.stderr, flush=True)
+
+    try:
+        report = lateral_fit.run(fits, data, progress=progress)
+    except lateral_fit.LateralDataError as exc:
+        raise UsageError(str(exc)) from None
+    print(json.dumps(report.as_dict(), indent=1) if args.json
+          else lateral_fit.format_report(report))
+    if args.out_figures:
+        from . import lateral_plots
+
+        target = lateral_fit.target_coefficients(report.data, fits)
+        for path in lateral_plots.draw_all(report.result.model, report.data, target,
+                                           report.screening.keep, Path(args.out_figures)):
+            print(f"wrote {path}", file=sys.stderr)
+    if args.write:
+        alpha = fits.published_trim(15.0).alpha_deg
+        section = lateral_fit.toml_section(report.params, data.name, alpha)
+        text = lateral_fit.replace_section(fits_path.read_text(encoding="utf-8"), section)
+        from .files import temp_name, write_atomic
+
+        load_check = temp_name(fits_path, ".toml")
+        try:  # the new file must load before it replaces the old one
+            load_check.write_text(text, encoding="utf-8")
+            load_fits(load_check)
+        finally:
+            load_check.unlink(missing_ok=True)
+        if text == fits_path.read_text(encoding="utf-8"):
+            print(f"unchanged {fits_path}", file=sys.stderr)
+        else:
+            write_atomic(fits_path, text)
+            print(f"wrote {fits_path} [lateral]; run `jsbsim-mxs generate` to rebuild the "
+                  "aircraft", file=sys.stderr)
     return 0
 
 
@@ -225,6 +273,24 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--check", action="store_true",
                    help="write nothing; exit 1 naming any file that differs from a fresh build")
     g.set_defaults(func=cmd_generate)
+
+    f = sub.add_parser("fit-lateral", help="fit the lateral-directional model to tunnel data",
+                       description="Fit side force, rolling and yawing moment (sideslip, alpha, "
+                                   "aileron, rudder) to the tunnel's lateral CSV, report the "
+                                   "residuals per airspeed, the data range and the couplings "
+                                   "not modelled, and estimate the rate derivatives from the "
+                                   "geometry. --write puts the result into the fits file's "
+                                   "[lateral] table.")
+    f.add_argument("--data", help="tunnel CSV (default: ../shared/wind_tunnel/mxs2_lateral.csv "
+                                  "beside the repository)")
+    f.add_argument("--fits", help="fits file to read and, with --write, update (default: the "
+                                  "bundled one)")
+    f.add_argument("--out-figures", metavar="DIR",
+                   help="draw data-against-fit figures into DIR (e.g. docs/figures/lateral)")
+    f.add_argument("--write", action="store_true",
+                   help="write the fitted [lateral] table into the fits file")
+    f.add_argument("--json", action="store_true", help="print the report as JSON")
+    f.set_defaults(func=cmd_fit_lateral)
 
     t = sub.add_parser("trim", help="level-flight trim of the JSBSim model",
                        description="Find the alpha, elevator and throttle that hold level flight "

@@ -128,6 +128,8 @@ def _real(name: str, value: Any) -> float:
 
 class MXSEnv(gym.Env):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "rgb_array"], "render_fps": 100}
+    # What a subclass (the 6-DoF env) may extend: the keys a start state takes.
+    start_keys: ClassVar[tuple[str, ...]] = _START_KEYS
 
     def __init__(self, manoeuvre: str | None = "descent", *,
                  manoeuvres: Sequence[str] | None = None, reduced_observation: bool = False,
@@ -192,7 +194,7 @@ class MXSEnv(gym.Env):
         self.wind_ranges = (None if wind_randomisation is None
                             else WindRanges(wind_randomisation, "wind_randomisation"))
 
-        self.sim = Simulator(root)
+        self.sim = self._make_simulator(root)
         if start == "trim":
             from .trim import find_trim
 
@@ -245,6 +247,9 @@ class MXSEnv(gym.Env):
         self.__init__(**state["kwargs"])
 
     # --- helpers -----------------------------------------------------------------------------
+    def _make_simulator(self, root: str | None) -> Simulator:
+        return Simulator(root)
+
     def _observe(self, s: list[float], air: tuple[float, float] | None = None) -> np.ndarray:
         if not (self.reduced or self.multi or self.air_data):
             return np.array(s, dtype=np.float32)
@@ -272,7 +277,7 @@ class MXSEnv(gym.Env):
             st = options["state"]
             if not isinstance(st, Mapping):
                 raise ValueError(f"options['state'] must be a mapping, got {st!r}")
-            bad = sorted(set(st) - set(_START_KEYS))
+            bad = sorted(set(st) - set(self.start_keys))
             if bad or not {"u", "w", "theta"} <= set(st):
                 raise ValueError(f"options['state'] needs u, w, theta (and optionally q, "
                                  f"elevator, throttle); got {sorted(st)}")

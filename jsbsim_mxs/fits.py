@@ -1,7 +1,9 @@
 """The wind-tunnel fits file: loading and validation.
 
 The fits file (TOML, `aircraft/mxs2/mxs2_fits.toml` by default) is the single source of the
-aircraft: every coefficient and constant of the published MXS2 longitudinal model. Loading checks
+aircraft: every coefficient and constant of the published MXS2 longitudinal model and, in the
+optional `[lateral]` table, the lateral-directional model fitted by `jsbsim-mxs fit-lateral`
+(without it the aircraft is the longitudinal-only one). Loading checks
 it against `SCHEMA` strictly, because a silently ignored typo would produce a different aircraft:
 missing, unknown or mistyped keys, non-finite numbers and coefficient lists of the wrong length all
 raise `FitsError` naming the file and the key.
@@ -49,6 +51,20 @@ SCHEMA: dict[str, tuple[str, ...]] = {
     ),
     "thrust": ("poly",),
 }
+#: The optional lateral-directional table (see `jsbsim_mxs.lateral` for what each key means).
+LATERAL = "lateral"
+LATERAL_KEYS: tuple[str, ...] = (
+    "span_m", "control_speed_ref_mps", "control_speed_min_mps",
+    "control_speed_max_mps", "aileron_limit_deg", "rudder_limit_deg",
+    "fin_slope", "fin_stall_deg", "fin_stall_sharpness", "fin_flat_plate", "fin_arm_m",
+    "fin_height_m", "fin_wake_loss", "flow_reversal_sharpness", "rudder_tau", "rudder_speed_gain",
+    "cy_slender", "cy_crossflow", "cl_slender", "cl_crossflow", "cn_slender", "cn_crossflow",
+    "aileron_cl", "aileron_saturation_deg", "aileron_saturation_sharpness",
+    "aileron_stalled_fraction", "aileron_speed_gain", "aileron_cy", "aileron_cy_alpha",
+    "aileron_cn", "aileron_cn_alpha",
+    "cyp", "cyr", "clp", "clr", "cnp", "cnr",
+)
+OPTIONAL_SCHEMA: dict[str, tuple[str, ...]] = {LATERAL: LATERAL_KEYS}
 LISTS = {("elevator", "cubic"): 21, ("thrust", "poly"): 6}
 TOP_LEVEL = ("schema_version", "name", "description", "elevator_airspeed_mode", "trim")
 TRIM_KEYS = ("airspeed_mps", "alpha_deg", "elevator_deg", "throttle")
@@ -57,6 +73,11 @@ POSITIVE = {
     ("geometry", "wing_area_m2"), ("geometry", "wing_chord_m"), ("geometry", "tail_area_m2"),
     ("geometry", "tail_chord_m"), ("geometry", "downwash_aspect_ratio"),
     ("environment", "air_density_kgm3"), ("environment", "gravity_mps2"),
+    *((LATERAL, k) for k in (
+        "span_m", "control_speed_ref_mps", "control_speed_min_mps", "control_speed_max_mps",
+        "aileron_limit_deg", "rudder_limit_deg", "fin_slope", "fin_stall_deg",
+        "fin_stall_sharpness", "fin_flat_plate", "fin_arm_m", "flow_reversal_sharpness",
+        "rudder_tau", "aileron_cl", "aileron_saturation_deg", "aileron_saturation_sharpness")),
 }
 
 
@@ -140,6 +161,17 @@ class Fits:
             return sections[key]
         raise AttributeError(key)
 
+    @property
+    def has_lateral(self) -> bool:
+        """Whether the file holds the lateral-directional model (else: longitudinal only)."""
+        return LATERAL in self.sections
+
+    def without_lateral(self) -> Fits:
+        """The same fits without the lateral table: the longitudinal-only aircraft."""
+        sections = {k: v for k, v in self.sections.items() if k != LATERAL}
+        return Fits(self.path, self.sha256, self.name, self.description,
+                    self.elevator_airspeed_mode, sections, self.trim)
+
     def with_mode(self, mode: str) -> Fits:
         """The same fits with another elevator-airspeed mode (a different aircraft)."""
         if mode not in ELEVATOR_MODES:
@@ -196,7 +228,8 @@ def load_fits(path: str | Path | None = None) -> Fits:
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise FitsError(f"{file}: not valid TOML ({exc})") from None
 
-    _check_keys(file, "", {k: v for k, v in doc.items() if k not in SCHEMA}, TOP_LEVEL)
+    _check_keys(file, "", {k: v for k, v in doc.items()
+                           if k not in SCHEMA and k not in OPTIONAL_SCHEMA}, TOP_LEVEL)
     version = doc["schema_version"]
     if isinstance(version, bool) or not isinstance(version, int) or version != 1:
         raise FitsError(f"{file}: schema_version must be the integer 1, got {version!r}")
@@ -214,7 +247,9 @@ def load_fits(path: str | Path | None = None) -> Fits:
                         f"{', '.join(ELEVATOR_MODES)}, got {mode!r}")
 
     sections: dict[str, Section] = {}
-    for name, keys in SCHEMA.items():
+    tables = dict(SCHEMA)
+    tables.update({k: v for k, v in OPTIONAL_SCHEMA.items() if k in doc})
+    for name, keys in tables.items():
         table = doc.get(name)
         if not isinstance(table, dict):
             raise FitsError(f"{file}: missing table [{name}]")
@@ -239,6 +274,21 @@ def load_fits(path: str | Path | None = None) -> Fits:
     if not 0 < lo < hi:
         raise FitsError(f"{file}: elevator.clamp_min_mps must be below clamp_max_mps and positive")
     _check_physics(file, sections)
+
+    if LATERAL in sections:
+        lat = sections[LATERAL]
+        if not lat.control_speed_min_mps < lat.control_speed_ref_mps < lat.control_speed_max_mps:
+            raise FitsError(f"{file}: lateral.control_speed_min_mps < control_speed_ref_mps < "
+                            "control_speed_max_mps must hold")
+        for key in ("fin_stall_deg", "aileron_saturation_deg", "aileron_limit_deg",
+                    "rudder_limit_deg"):
+            if getattr(lat, key) >= 90.0:
+                raise FitsError(f"{file}: lateral.{key} must be below 90 deg, got "
+                                f"{getattr(lat, key)!r}")
+        for key in ("fin_wake_loss", "aileron_stalled_fraction"):
+            if not 0.0 <= getattr(lat, key) <= 1.0:
+                raise FitsError(f"{file}: lateral.{key} must be within 0..1, got "
+                                f"{getattr(lat, key)!r}")
 
     trims = doc["trim"]
     if not isinstance(trims, list) or not trims:

@@ -29,13 +29,18 @@ STATE_NAMES = ("x", "y", "z", "u", "v", "w", "qx", "qy", "qz", "qw", "p", "q", "
 ELEVATOR = "fcs/mxs/elevator-cmd-rad"  # commands; the FCS drives the surfaces from them
 THROTTLE = "fcs/throttle-cmd-norm"
 ACTUATOR = "fcs/mxs/actuator-on"
+AILERON = "fcs/mxs/aileron-cmd-rad"    # 6-DoF aircraft only
+RUDDER = "fcs/mxs/rudder-cmd-rad"
+LATERAL_ON = "fcs/mxs/lateral-on"      # 1: the lateral aerodynamics act (the aircraft's default)
 
 _READ = {
     "x": "position/from-start-neu-n-ft", "y": "position/from-start-neu-e-ft",
     "h": "position/h-sl-ft", "u": "velocities/u-fps", "v": "velocities/v-fps",
     "w": "velocities/w-fps", "p": "velocities/p-rad_sec", "q": "velocities/q-rad_sec",
     "r": "velocities/r-rad_sec", "theta": "attitude/theta-rad", "psi": "attitude/psi-rad",
-    "alpha": "aero/alpha-rad", "vt": "velocities/vt-fps",
+    "alpha": "aero/alpha-rad", "vt": "velocities/vt-fps", "phi": "attitude/phi-rad",
+    "u_air": "velocities/u-aero-fps", "v_air": "velocities/v-aero-fps",
+    "w_air": "velocities/w-aero-fps", "beta": "aero/beta-rad",
     "wind_n": "atmosphere/total-wind-north-fps", "wind_d": "atmosphere/total-wind-down-fps",
 }
 # FGWinds inputs. The steady wind goes into JSBSim's "gust" vector (atmosphere/gust-*-fps),
@@ -54,7 +59,11 @@ class SimulationError(RuntimeError):
 
 @dataclass(frozen=True)
 class Start:
-    """A longitudinal start state (SI, radians). Position is relative to the start."""
+    """A start state (SI, radians). Position is relative to the start, heading north.
+
+    The longitudinal fields come first; the lateral ones (side velocity, roll and yaw rates,
+    bank angle, aileron and rudder) default to zero and need the 6-DoF aircraft.
+    """
 
     u: float
     w: float
@@ -62,6 +71,17 @@ class Start:
     q: float = 0.0
     elevator: float = 0.0
     throttle: float = 0.0
+    v: float = 0.0
+    p: float = 0.0
+    r: float = 0.0
+    phi: float = 0.0
+    aileron: float = 0.0
+    rudder: float = 0.0
+
+    @property
+    def lateral(self) -> bool:
+        return any(x != 0.0 for x in (self.v, self.p, self.r, self.phi, self.aileron,
+                                      self.rudder))
 
 
 
@@ -83,8 +103,15 @@ class Simulator:
 
     def __init__(self, root: str | Path | None = None, aircraft: str = AIRCRAFT,
                  frames_per_step: int = physics.FRAMES_PER_STEP,
-                 integrators: dict[str, int] | None = None) -> None:
+                 integrators: dict[str, int] | None = None,
+                 six_dof: bool = False) -> None:
+        """`six_dof`: fly the 6-DoF aircraft with its lateral aerodynamics on, and give the
+        state's quaternion of the full attitude. Otherwise (MXS-v0) the lateral aerodynamics
+        are switched off, so the aircraft flies exactly as the longitudinal-only build, in
+        turbulence too, and the quaternion is built from the continuous longitudinal pitch."""
         _silence()
+        self.six_dof = bool(six_dof)
+        self._quat = (0.0, 0.0, 0.0, 1.0)
         self.root = Path(root) if root is not None else jsbsim_root()
         if not (self.root / "aircraft" / aircraft / f"{aircraft}.xml").is_file():
             raise SimulationError(f"no aircraft {aircraft!r} under {self.root}/aircraft; "
@@ -120,6 +147,14 @@ class Simulator:
         self._throttle = pm.get_node(THROTTLE, False)
         if any(n is None for n in (*self._node.values(), self._elevator, self._throttle)):
             raise SimulationError("aircraft is missing a property the wrapper needs")
+        self._aileron = pm.get_node(AILERON, False)
+        self._rudder = pm.get_node(RUDDER, False)
+        self._lateral_on = pm.get_node(LATERAL_ON, False)
+        self.has_lateral = all(n is not None for n in (self._aileron, self._rudder,
+                                                       self._lateral_on))
+        if self.six_dof and not self.has_lateral:
+            raise SimulationError(f"aircraft {aircraft!r} has no aileron and rudder: it is the "
+                                  "longitudinal-only build")
         self._pitch = 0.0  # unwrapped pitch, rad
         self._last_pitch = 0.0
         self._h_start_ft = self.h0_ft
@@ -146,6 +181,12 @@ class Simulator:
         turb = wind.turbulence
         self.h0_ft = (turb.height if turb else physics.START_ALTITUDE_M) / FT
         theta = wrap(start.theta)
+        if start.lateral:
+            if not self.six_dof:
+                raise ValueError("a start with sideslip, roll or yaw rate, bank or lateral "
+                                 "controls needs Simulator(six_dof=True)")
+            if start.phi != 0.0 and (abs(theta) > math.pi / 2 or not wind.calm):
+                raise ValueError("a banked start must have |pitch| <= 90 deg and no wind")
         # Ground-relative body velocity = air-relative + the wind in body axes (vertical plane).
         c, s_ = math.cos(theta), math.sin(theta)
         wu = wind.north * c - wind.down * s_
@@ -163,10 +204,11 @@ class Simulator:
             # and JSBSim rebuilds the attitude from Euler angles at each angle set.
             ("ic/theta-rad", 0.0), ("ic/phi-deg", 0.0), ("ic/psi-true-deg", 0.0),
             ("ic/lat-gc-deg", 0.0), ("ic/long-gc-deg", 0.0), ("ic/h-sl-ft", self.h0_ft),
-            ("ic/phi-deg", flip), ("ic/psi-true-deg", flip), ("ic/theta-rad", euler_theta),
-            ("ic/u-fps", (start.u + wu) / FT), ("ic/v-fps", 0.0),
+            ("ic/phi-deg", flip + math.degrees(start.phi)), ("ic/psi-true-deg", flip),
+            ("ic/theta-rad", euler_theta),
+            ("ic/u-fps", (start.u + wu) / FT), ("ic/v-fps", start.v / FT),
             ("ic/w-fps", (start.w + ww) / FT),
-            ("ic/p-rad_sec", 0.0), ("ic/q-rad_sec", start.q), ("ic/r-rad_sec", 0.0),
+            ("ic/p-rad_sec", start.p), ("ic/q-rad_sec", start.q), ("ic/r-rad_sec", start.r),
         ):
             fdm[name] = value
         fdm.reset_to_initial_conditions(0)
@@ -176,6 +218,9 @@ class Simulator:
         # The reset puts declared properties back to their defaults and restores JSBSim's
         # default integrators, so controls and integrators go on after it.
         self.set_controls(start.elevator, start.throttle)
+        if self.has_lateral:
+            self._lateral_on.set_double_value(1.0 if self.six_dof else 0.0)
+            self.set_lateral_controls(start.aileron, start.rudder)
         for name, value in self.integrators.items():
             fdm[name] = value
         # run_ic() seeds the integrators' history from the accelerations of the frame before it,
@@ -198,6 +243,7 @@ class Simulator:
         self._h_start_ft = self._node["h"].get_double_value()
         self._last_pitch = theta
         self._pitch = self._continuous_pitch()
+        self._quat = (0.0, 0.0, 0.0, 1.0)
         return self.state()
 
     def set_actuator(self, on: bool) -> None:
@@ -212,6 +258,15 @@ class Simulator:
         """
         self._elevator.set_double_value(elevator)
         self._throttle.set_double_value(throttle)
+
+    def set_lateral_controls(self, aileron: float, rudder: float) -> None:
+        """Aileron (positive rolls right wing down) and rudder (positive: nose left), rad."""
+        if not self.has_lateral:
+            raise SimulationError("the longitudinal-only aircraft has no aileron or rudder")
+        if not self.six_dof and (aileron != 0.0 or rudder != 0.0):
+            raise SimulationError("lateral controls need Simulator(six_dof=True)")
+        self._aileron.set_double_value(aileron)
+        self._rudder.set_double_value(rudder)
 
     def step(self) -> list[float]:
         """Advance one control step with the controls held; return the 13-state."""
@@ -291,9 +346,30 @@ class Simulator:
     def pitch_unwrapped(self) -> float:
         return self._pitch
 
+    def _attitude_quaternion(self) -> tuple[float, float, float, float]:
+        """World-to-body (qi, qj, qk, qw) from JSBSim's Euler angles, in the hemisphere of the
+        previous one, so it stays continuous as an integrated quaternion would."""
+        g = self._get
+        hr, ht, hp = 0.5 * g["phi"](), 0.5 * g["theta"](), 0.5 * g["psi"]()
+        cr, sr, ct, st, cp, sp = (math.cos(hr), math.sin(hr), math.cos(ht), math.sin(ht),
+                                  math.cos(hp), math.sin(hp))
+        q = (sr * ct * cp - cr * st * sp, cr * st * cp + sr * ct * sp,
+             cr * ct * sp - sr * st * cp, cr * ct * cp + sr * st * sp)
+        if sum(a * b for a, b in zip(q, self._quat, strict=True)) < 0.0:
+            q = (-q[0], -q[1], -q[2], -q[3])
+        self._quat = q
+        return q
+
     def state(self) -> list[float]:
         """The 13-state as a list of floats (cheaper than an array at this size)."""
         g = self._get
+        if self.six_dof:
+            qi, qj, qk, qw = self._attitude_quaternion()
+            return [
+                g["x"]() * FT, g["y"]() * FT, (self._h_start_ft - g["h"]()) * FT,
+                g["u"]() * FT, g["v"]() * FT, g["w"]() * FT, qi, qj, qk, qw,
+                g["p"](), g["q"](), g["r"](),
+            ]
         half = 0.5 * self._pitch
         return [
             g["x"]() * FT, g["y"]() * FT, (self._h_start_ft - g["h"]()) * FT,
@@ -305,6 +381,20 @@ class Simulator:
     @property
     def alpha(self) -> float:
         return self._get["alpha"]()
+
+    @property
+    def beta(self) -> float:
+        return self._get["beta"]()
+
+    @property
+    def bank(self) -> float:
+        """Euler roll angle phi (rad), as JSBSim reports it."""
+        return self._get["phi"]()
+
+    def air_velocity3(self) -> tuple[float, float, float]:
+        """Air-relative body velocity (u, v, w) in m/s, as JSBSim's aerodynamics see it."""
+        g = self._get
+        return g["u_air"]() * FT, g["v_air"]() * FT, g["w_air"]() * FT
 
     @property
     def airspeed(self) -> float:
