@@ -113,13 +113,15 @@ _WIND_RANGES = _Rule("a wind randomisation table (see jsbsim_mxs.wind)",
                      lambda v: isinstance(v, dict),
                      lambda v: (WindRanges(v, "env.wind_randomisation"), v)[1])
 # Keys written out (and passed to the env) only when set: published configs stay as they were.
-_OPTIONAL_ENV = {"air_data": False, "actuator": False, "wind": {}, "wind_randomisation": {}}
+_OPTIONAL_ENV = {"six_dof": False, "air_data": False, "actuator": False, "wind": {},
+                 "wind_randomisation": {}}
 _POSITIVE = _num("a number > 0", lambda v: v > 0)
 _NON_NEGATIVE = _num("a number >= 0", lambda v: v >= 0)
 
 # table -> key -> (default, checker); the order here is the order to_toml writes.
 _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
     "env": {
+        "six_dof": (False, _BOOL),  # true: jsbsim_mxs/MXS6-v0 (docs/LATERAL.md)
         "manoeuvre": (None, _MANOEUVRE),
         "manoeuvres": ((), _MANOEUVRES),
         "reduced_observation": (False, _Rule("true or false", lambda v: isinstance(v, bool))),
@@ -222,8 +224,26 @@ class RunConfig:
     source: str = field(default="<memory>", compare=False)
 
     def env_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments for ``gymnasium.make("jsbsim_mxs/MXS-v0", **kwargs)``."""
-        return dict(_env_items(self.env))
+        """Keyword arguments for ``gymnasium.make(self.env_id(), **kwargs)``."""
+        return {k: v for k, v in _env_items(self.env) if k != "six_dof"}
+
+    def env_id(self) -> str:
+        """The registered environment this run flies: MXS-v0, or MXS6-v0 with ``six_dof``."""
+        return "jsbsim_mxs/MXS6-v0" if self.env["six_dof"] else "jsbsim_mxs/MXS-v0"
+
+    def env_class(self) -> type:
+        """MXSEnv, or MXS6Env with ``six_dof``; build it from ``env_kwargs()`` or a variant."""
+        if self.env["six_dof"]:
+            from .env6 import MXS6Env
+
+            return MXS6Env
+        from .env import MXSEnv
+
+        return MXSEnv
+
+    def make_env(self, **overrides: Any) -> Any:
+        """The run's environment, unwrapped (no TimeLimit: ``max_steps`` ends episodes)."""
+        return self.env_class()(**{**self.env_kwargs(), **overrides})
 
     def ppo_kwargs(self) -> dict[str, Any]:
         """PPO constructor keywords; policy ("MlpPolicy"), env, seed and verbose are left out."""

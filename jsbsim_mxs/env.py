@@ -130,6 +130,8 @@ class MXSEnv(gym.Env):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "rgb_array"], "render_fps": 100}
     # What a subclass (the 6-DoF env) may extend: the keys a start state takes.
     start_keys: ClassVar[tuple[str, ...]] = _START_KEYS
+    # Whether the aircraft flies the lateral axes (MXS6-v0), which manoeuvres like `roll` need.
+    lateral: ClassVar[bool] = False
 
     def __init__(self, manoeuvre: str | None = "descent", *,
                  manoeuvres: Sequence[str] | None = None, reduced_observation: bool = False,
@@ -158,6 +160,10 @@ class MXSEnv(gym.Env):
         self.rewards: dict[str, Manoeuvre] = build_manoeuvres(
             tuple(manoeuvres) if manoeuvres is not None else (manoeuvre,), reward_params)
         names = tuple(self.rewards)
+        for name, m in self.rewards.items():
+            if m.needs_lateral and not self.lateral:
+                raise ValueError(f"manoeuvre {name!r} needs the lateral axes: fly it in "
+                                 f"jsbsim_mxs/MXS6-v0 (in a run config, env.six_dof = true)")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
         if start not in ("published", "trim"):

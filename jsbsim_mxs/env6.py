@@ -67,6 +67,7 @@ def _lateral_limits() -> tuple[float, float]:
 
 
 class MXS6Env(MXSEnv):
+    lateral: ClassVar[bool] = True
     start_keys: ClassVar[tuple[str, ...]] = (*_START_KEYS, "v", "p", "r", "phi", "aileron",
                                              "rudder")
 

@@ -16,6 +16,8 @@ import numpy as np
 from . import physics
 
 STATE_COLS = ("x", "y", "z", "u", "v", "w", "qx", "qy", "qz", "qw", "p", "q", "r")
+# Extra columns of a 6-DoF flight: Euler angles (rad), sideslip and the lateral surfaces (rad).
+LATERAL_COLS = ("phi", "theta", "psi", "beta", "aileron", "rudder")
 
 
 def fly_episode(model: Any, env: Any, *, seed: int | None = 0, deterministic: bool = True,
@@ -25,6 +27,9 @@ def fly_episode(model: Any, env: Any, *, seed: int | None = 0, deterministic: bo
     obs, info = env.reset(seed=seed, options=options)
     cols: dict[str, list] = {k: [] for k in ("time", *STATE_COLS, "alpha", "airspeed",
                                              "elevator", "throttle", "pitch", "reward")}
+    lateral = bool(getattr(env.unwrapped, "lateral", False))
+    if lateral:  # the 6-DoF env: what the 3-D figure draws (jsbsim_mxs.plots3d)
+        cols.update({k: [] for k in LATERAL_COLS})
     total, n, done = 0.0, 0, False
     terminated = False
     while not done:
@@ -40,6 +45,12 @@ def fly_episode(model: Any, env: Any, *, seed: int | None = 0, deterministic: bo
         for name in ("alpha", "airspeed", "elevator", "throttle", "pitch"):
             cols[name].append(float(info[name]))
         cols["reward"].append(float(reward))
+        if lateral:
+            fdm = env.unwrapped.sim.fdm
+            for name in ("phi", "theta", "psi"):
+                cols[name].append(float(fdm[f"attitude/{name}-rad"]))
+            for name in ("beta", "aileron", "rudder"):
+                cols[name].append(float(info[name]))
         total += reward
         done = terminated or truncated
     if info["diverged"]:

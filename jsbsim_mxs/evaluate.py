@@ -44,10 +44,8 @@ def _config(run: Path, overrides: dict[str, Any] | None = None) -> RunConfig:
 
 
 def _env_of(run: Path, cfg: RunConfig):
-    from .env import MXSEnv
-
     try:
-        return MXSEnv(**cfg.env_kwargs())
+        return cfg.make_env()
     except (ValueError, TypeError) as exc:
         raise RunError(f"{run / runs.CONFIG}: the environment refuses it: {exc}") from None
 
@@ -138,7 +136,14 @@ def _draw(cols: dict[str, Any], folder: Path, item: dict[str, Any], env: Any) ->
                    waypoints=list(marks.get("waypoints") or []) or None,
                    obstacles=list(marks.get("obstacles") or []) or None)
     plot_traces(traj, folder / item["traces"], title=title)
-    return [item["side"], item["traces"]]
+    drawn = [item["side"], item["traces"]]
+    if "phi" in traj:  # a 6-DoF flight: the attitude in 3-D too
+        from .plots3d import plot_flight_3d
+
+        name = item["side"].removesuffix("side.png") + "3d.png"
+        plot_flight_3d(traj, folder / name, title=title)
+        drawn.append(name)
+    return drawn
 
 
 def _check_seed(seed: int) -> None:
@@ -305,6 +310,5 @@ def redraw(run: Path) -> list[Path]:
     trajectories = [trajectory.read_csv(folder / item["csv"]) for item in plan]
     written = []
     for traj, item in zip(trajectories, plan, strict=True):
-        _draw(traj, folder, item, env)
-        written += [folder / item["side"], folder / item["traces"]]
+        written += [folder / name for name in _draw(traj, folder, item, env)]
     return written

@@ -288,6 +288,8 @@ class Manoeuvre(abc.ABC):
     """
 
     name: ClassVar[str]
+    #: True for a manoeuvre that reads the lateral state (y, v, phi, p, r): only MXS6-v0 flies it.
+    needs_lateral: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
         cls = type(self)

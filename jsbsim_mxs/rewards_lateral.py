@@ -50,6 +50,7 @@ class Roll(Manoeuvre):
     """A full aileron roll inside a box (needs MXS6-v0: it reads the roll rate and bank)."""
 
     name: ClassVar[str] = "roll"
+    needs_lateral: ClassVar[bool] = True
     y_lim: float = param(5.0, gt=0, doc="half-width of the box, m")
     z_lim: float = param(5.0, gt=0, doc="half-height of the box, m")
     x_lim: float = param(60.0, gt=0, doc="m ahead where the box ends")

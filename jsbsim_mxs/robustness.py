@@ -224,7 +224,6 @@ def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LA
                episodes: int = 50, seed: int = 0, source: str = "default ladder",
                progress: bool = True) -> tuple[dict[str, Any], list[Episode]]:
     """Fly the ladder; returns the robustness.json content and the episodes (nothing written)."""
-    from .env import MXSEnv
     from .evaluate import load_model
     from .lockstep import DeterministicPolicy, PolicyError
     from .train import RunError, load_run_config
@@ -242,7 +241,7 @@ def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LA
         policy = DeterministicPolicy(model)
     except PolicyError as exc:
         raise RunError(f"{run / 'model.zip'}: {exc}") from None
-    run_kwargs = cfg.env_kwargs()
+    run_kwargs, env_class = cfg.env_kwargs(), cfg.env_class()
 
     pools: dict[str, list[Any]] = {}  # env kwargs -> envs: only the start noise differs
 
@@ -251,7 +250,7 @@ def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LA
         key = json.dumps(kwargs, sort_keys=True, default=str)
         envs = pools.setdefault(key, [])
         while len(envs) < n:
-            envs.append(MXSEnv(**kwargs))
+            envs.append(env_class(**kwargs))
         if envs[0].observation_space.shape != model.observation_space.shape:
             raise RunError(f"{run / 'model.zip'}: observation has {model.observation_space.shape}"
                            f" elements but {run / 'config.toml'} makes "

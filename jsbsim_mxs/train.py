@@ -125,11 +125,11 @@ def make_vec_env(cfg: RunConfig, seed: int | None, monitor_dir: Path | None = No
 
     import jsbsim_mxs  # noqa: F401 - registers the environment
 
-    kwargs = cfg.env_kwargs()
+    kwargs, env_id = cfg.env_kwargs(), cfg.env_id()
 
     def factory(rank: int):
         def make() -> gym.Env:
-            env = gym.make("jsbsim_mxs:jsbsim_mxs/MXS-v0", **kwargs)
+            env = gym.make(f"jsbsim_mxs:{env_id}", **kwargs)
             if monitor_dir is not None:
                 path = monitor_dir / f"{rank}.monitor.csv"
                 # Appended to on a resume, so the episode log of the whole run is one file.
@@ -277,11 +277,10 @@ class _Session:
 
     # evaluation ----------------------------------------------------------------------------
     def evaluate(self, model: Any, steps: int) -> None:
-        from .env import MXSEnv
         from .episodes import evaluate_policy, headline
 
         if self.eval_env is None:
-            self.eval_env = MXSEnv(**self.cfg.env_kwargs())
+            self.eval_env = self.cfg.make_env()
         result = evaluate_policy(model, self.eval_env, episodes=self.eval_episodes,
                                  seed=EVAL_SEED)
         head = headline(result)
@@ -452,10 +451,8 @@ def _session_entry(argv: list[str], start: int, resumed_from: str | None) -> dic
 
 def _check_env(cfg: RunConfig) -> None:
     """Build the env once, so settings it refuses fail before anything is written."""
-    from .env import MXSEnv
-
     try:
-        MXSEnv(**cfg.env_kwargs())
+        cfg.make_env()
     except (ValueError, TypeError) as exc:
         raise RunError(f"{cfg.source}: the environment refuses these settings: {exc}") from None
 

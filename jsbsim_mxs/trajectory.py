@@ -23,7 +23,9 @@ COLUMNS: tuple[str, ...] = (
     "p", "q", "r", "alpha", "airspeed", "elevator", "throttle",
 )  # fmt: skip
 # Optional columns, written after COLUMNS in this order when present.
-EXTRA_COLUMNS: tuple[str, ...] = ("pitch", "reward", "manoeuvre", "segment")
+# The 6-DoF flight's attitude, sideslip and lateral surfaces (rad) come after the pitch.
+EXTRA_COLUMNS: tuple[str, ...] = ("pitch", "phi", "theta", "psi", "beta", "aileron", "rudder",
+                                  "reward", "manoeuvre", "segment")
 
 _STRING_COLUMNS = frozenset({"manoeuvre"})
 _INT_COLUMNS = frozenset({"segment"})
