@@ -741,6 +741,10 @@ def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS) -> dict
         cfg = load_run_config(run)
     except RunError as exc:
         raise ExportError(str(exc)) from None
+    if cfg.env["six_dof"]:
+        # The exported loop (spec, C and numpy runtimes) is MXS-v0's: elevator rate + throttle.
+        raise ExportError(f"{run / 'config.toml'}: a 6-DoF (MXS6-v0) run; export supports "
+                          "MXS-v0 runs only")
     meta = _read_metadata(run)
     actor = load_actor(run)
     env_kwargs = cfg.env_kwargs()

@@ -149,3 +149,44 @@ def test_flight_figure(tmp_path):
     del flight["beta"]
     with pytest.raises(ValueError, match="'beta'"):
         plot_flight_3d(flight, tmp_path / "g.png")
+
+
+def test_mxs_v0_refuses_a_manoeuvre_that_needs_the_lateral_axes():
+    from jsbsim_mxs.env import MXSEnv
+
+    with pytest.raises(ValueError, match=r"'roll' needs the lateral axes.*six_dof"):
+        MXSEnv("roll")
+
+
+def test_a_six_dof_run_through_the_cli(tmp_path, capsys):
+    """The roll preset trains, evaluates (3-D figure, lateral CSV columns), replots and flies the
+    ladder through the ordinary commands; export says it is for MXS-v0 runs."""
+    from jsbsim_mxs import trajectory
+    from jsbsim_mxs.cli import main
+    from jsbsim_mxs.config import load_preset
+
+    cfg = load_preset("roll")
+    assert cfg.env_id() == "jsbsim_mxs/MXS6-v0" and "six_dof" not in cfg.env_kwargs()
+    assert isinstance(cfg.make_env(), MXS6Env)
+    assert "six_dof = true" in cfg.to_toml()
+    assert "six_dof" not in load_preset("A").to_toml()  # published configs unchanged
+    out = tmp_path / "roll"
+    assert main(["train", "--preset", "roll", "--steps", "512", "--set", "ppo.n_steps=256",
+                 "--out", str(out), "--no-progress", "--no-eval"]) == 0
+    assert main(["evaluate", str(out)]) == 0
+    flight = trajectory.read_csv(out / "eval" / "output.csv")
+    for name in ("phi", "theta", "psi", "beta", "aileron", "rudder"):
+        assert np.all(np.isfinite(flight[name])), name
+    first = (out / "eval" / "3d.png").read_bytes()
+    assert len(first) > 10_000
+    assert main(["plot", str(out)]) == 0
+    assert (out / "eval" / "3d.png").read_bytes() == first  # redrawn the same
+    ladder = tmp_path / "ladder.toml"
+    ladder.write_text('[[level]]\nname = "calm"\n[[level]]\nname = "headwind"\n'
+                      "wind = { steady = { north = -3.0, down = 0.0 } }\n")
+    assert main(["robustness", str(out), "--episodes", "2", "--levels", str(ladder),
+                 "--no-progress"]) == 0
+    capsys.readouterr()
+    assert main(["export", str(out), "--out", str(tmp_path / "exp")]) == 2
+    assert "MXS-v0 runs only" in capsys.readouterr().err
+    assert not (tmp_path / "exp").exists()
