@@ -7,7 +7,10 @@ the same ladder. Each level flies the same seeded episodes (seed, seed + 1, ...)
 manoeuvre the run flies, with the deterministic policy; the episodes of a level fly in lockstep,
 one policy call per step on the batch of observations (`policy.DeterministicPolicy`, whose
 action for a row does not depend on the batch, so a lockstep episode equals the same episode
-flown alone by `evaluate.fly_episode`).
+flown alone by `evaluate.fly_episode`). A level with nothing random in it (no turbulence, no
+start noise) is flown once per manoeuvre and that episode counted for every seed: the env draws
+from its seed only for turbulence and start noise (manoeuvres have no generator), so those
+episodes would be identical, bit for bit (`tests/test_robustness.py` checks it).
 
 Outputs, in RUN/robustness/: `robustness.json` (per level and manoeuvre: success rate, terminal
 reward quartiles, end reasons), `robustness.csv` (one row per episode) and `robustness.png`.
@@ -62,6 +65,11 @@ class Level:
     name: str
     wind: dict[str, dict[str, Any]] = field(default_factory=dict)  # MXSEnv wind SPEC; {} calm
     start_noise: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def seeded(self) -> bool:
+        """Whether the level's episodes depend on their seed (turbulence or start noise)."""
+        return "turbulence" in self.wind or any(v != 0 for v in self.start_noise.values())
 
     def to_json(self) -> dict[str, Any]:
         return {"name": self.name, "wind": self.wind,
@@ -222,8 +230,10 @@ def _stats(episodes: list[Episode]) -> dict[str, Any]:
 
 def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LADDER, *,
                episodes: int = 50, seed: int = 0, source: str = "default ladder",
-               progress: bool = True) -> tuple[dict[str, Any], list[Episode]]:
-    """Fly the ladder; returns the robustness.json content and the episodes (nothing written)."""
+               progress: bool = True, exhaustive: bool = False
+               ) -> tuple[dict[str, Any], list[Episode]]:
+    """Fly the ladder; returns the robustness.json content and the episodes (nothing written).
+    ``exhaustive`` flies every episode of the levels without randomness too."""
     from .evaluate import load_model
     from .lockstep import DeterministicPolicy, PolicyError
     from .train import RunError, load_run_config
@@ -284,7 +294,11 @@ def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LA
                 bar.set_description(f"{lv.name} · {m}" if multi else lv.name)
                 options = reset_options(lv, m, multi)
                 eps: list[Episode] = []
-                for start in range(0, episodes, BATCH):
+                if not lv.seeded and not exhaustive:
+                    res = fly_lockstep(policy, pool(lv, 1)[:1], seeds[:1], options)[0]
+                    eps = [Episode(lv.name, m, s, *res) for s in seeds]
+                    bar.update(episodes)
+                for start in range(0, episodes if not eps else 0, BATCH):
                     chunk = seeds[start:start + BATCH]
                     envs = pool(lv, len(chunk))[:len(chunk)]
                     for s, res in zip(chunk, fly_lockstep(policy, envs, chunk, options,

@@ -1,0 +1,96 @@
+"""One table of a run's seeds for docs/RESULTS.md: how each trained, how its evaluation flew.
+
+Reads each run folder's metadata.json and eval/summary.json (run `jsbsim-mxs evaluate RUN`
+first; a run without eval/summary.json is evaluated here), prints a markdown table (per seed and
+manoeuvre: steps, wall time, steps/s, success, terminal and episode reward, end reason and
+episode length, then the median over seeds) and copies the best seed's evaluation figures to
+docs/figures/NAME_*.png. With --results the table replaces the part of that file between
+`<!-- seeds:NAME begin (tools/seed_table.py) -->` and `<!-- seeds:NAME end -->`. Usage:
+
+    python tools/seed_table.py --name roll runs/roll/roll-s0 runs/roll/roll-s1 runs/roll/roll-s2 \\
+        [--figures docs/figures] [--results docs/RESULTS.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import sys
+from pathlib import Path
+
+from jsbsim_mxs.cli import main as cli
+
+
+def _load(run: Path) -> dict:
+    summary = run / "eval" / "summary.json"
+    if not summary.is_file() and cli(["evaluate", str(run)]) != 0:
+        raise SystemExit(f"seed_table: {run}: evaluate failed")
+    return {"run": run, "meta": json.loads((run / "metadata.json").read_text()),
+            "summary": json.loads(summary.read_text())}
+
+
+def render(name: str, entries: list[dict], figures: Path | None) -> str:
+    lines = ["| seed | steps | wall time | steps/s | manoeuvre | success | terminal reward | "
+             "episode reward | end (steps) |", "| --- | --- | --- | --- | --- | --- | --- | "
+             "--- | --- |"]
+    for e in sorted(entries, key=lambda e: e["meta"]["seed"]):
+        m = e["meta"]
+        for manoeuvre, r in e["summary"]["manoeuvres"].items():
+            s = r["first_episode"]
+            lines.append(f"| {m['seed']} | {m['timesteps_done']:,} | {m['wall_time_s'] / 60:.1f}"
+                         f" min | {m['steps_per_s']:.0f} | {manoeuvre} | "
+                         f"{'yes' if s['success'] else 'no'} | {s['terminal_reward']:.3f} | "
+                         f"{s['episode_reward']:.3f} | {s['end_reason']} ({s['steps']}) |")
+    for manoeuvre in entries[0]["summary"]["manoeuvres"]:
+        firsts = [e["summary"]["manoeuvres"][manoeuvre]["first_episode"] for e in entries]
+        wins = sum(bool(s["success"]) for s in firsts)
+        lines.append(
+            f"| median of {len(entries)} | | "
+            f"{statistics.median(e['meta']['wall_time_s'] for e in entries) / 60:.1f} min | "
+            f"{statistics.median(e['meta']['steps_per_s'] for e in entries):.0f} | {manoeuvre} "
+            f"| {wins} of {len(entries)} | "
+            f"{statistics.median(s['terminal_reward'] for s in firsts):.3f} | "
+            f"{statistics.median(s['episode_reward'] for s in firsts):.3f} | |")
+    best = max(entries, key=lambda e: sum(r["first_episode"]["terminal_reward"] for r in
+                                          e["summary"]["manoeuvres"].values()))
+    lines += ["", f"Best seed: {best['meta']['seed']}; its evaluation flight:", ""]
+    for png in sorted((best["run"] / "eval").glob("*.png")):
+        if figures is not None:
+            target = figures / f"{name}_{png.name}"
+            shutil.copyfile(png, target)
+            lines.append(f"![{name} {png.stem}](figures/{target.name})")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--name", required=True, help="section and figure prefix, e.g. roll")
+    ap.add_argument("runs", nargs="+", type=Path, help="run folders, one per seed")
+    ap.add_argument("--figures", type=Path, default=Path("docs/figures"))
+    ap.add_argument("--results", type=Path, help="RESULTS.md to write the table into")
+    args = ap.parse_args(argv)
+    for run in args.runs:
+        if not (run / "model.zip").is_file():
+            ap.error(f"{run}: not a finished run (no model.zip)")
+    args.figures.mkdir(parents=True, exist_ok=True)
+    table = render(args.name, [_load(r) for r in args.runs], args.figures)
+    print(table)
+    if args.results:
+        begin = f"<!-- seeds:{args.name} begin (tools/seed_table.py) -->"
+        end = f"<!-- seeds:{args.name} end -->"
+        text = args.results.read_text()
+        if begin not in text or end not in text:
+            print(f"seed_table: {args.results}: add the markers {begin} and {end} first",
+                  file=sys.stderr)
+            return 2
+        head, _, rest = text.partition(begin)
+        _, _, tail = rest.partition(end)
+        args.results.write_text(f"{head}{begin}\n{table}{end}{tail}")
+        print(f"wrote {args.results}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
