@@ -66,6 +66,8 @@ MAX_TRACEBACKS = 5
 
 class Soak:
     def __init__(self, seed: int, reset_every: int) -> None:
+        self.resets = 0
+        self.started: set[int] = set()  # envs reset successfully at least once
         self.rng = np.random.default_rng(seed)
         self.reset_every = reset_every
         self.envs = [gym.make(ENV_ID, **cfg) for cfg in CONFIGS]
@@ -144,8 +146,17 @@ class Soak:
         if r.random() < 0.3:
             options["state"] = self.random_state()
             self.counts["linking_starts"] += 1
+        self.resets += 1
+        if self.resets % 10 == 5:
+            # Every tenth reset is a start outside the envelope, so that every soak checks the
+            # refusal (the random ones above are rare: a short soak could meet none). Not an
+            # env's first reset: gymnasium's passive checker fails every later step of an env
+            # whose first reset raised.
+            options["state"] = {**self.random_state(), "u": 61.0, "w": 0.0}
         if "manoeuvres" in cfg and r.random() < 0.3:
             options["manoeuvre"] = str(r.choice(cfg["manoeuvres"]))
+        if index not in self.started:
+            options.pop("state", None)  # see above: an env's first reset must succeed
         refuse = "state" in options and self.outside_envelope(options["state"])
         try:
             obs, info = env.reset(seed=seed, options=options or None)
@@ -158,6 +169,7 @@ class Soak:
         except Exception:
             self.exception("reset", cfg, {"seed": seed, "options": options})
             return None
+        self.started.add(index)
         if refuse:
             self.counts["accepted_bad_starts"] += 1
         self.counts["episodes"] += 1
