@@ -72,7 +72,7 @@ def test_open_loop_aileron_roll_succeeds_and_a_small_box_fails():
     assert term and info["end_reason"] == "rolled" and info["success"]
     assert info["terms"]["turned"] >= 2 * math.pi
     assert 100.0 < r <= 150.0
-    assert all(o[1] == 0.0 for o in out[:-1])
+    assert sum(o[1] for o in out[:-1]) == pytest.approx(50.0)  # one full turn, paid en route
     # The same flight in a 1 m box leaves it: -100.
     out = _fly(MXS6Env("roll", z_lim=1.0), acts)
     _, r, term, _, info = out[-1]
@@ -103,7 +103,17 @@ def test_roll_reward_terms():
     assert out.reason == "stall" and out.reward == -100.0
     m.reset()
     out = m.step(_s6(61.0, 0.0, 0.0, 15.0, 0.0, math.pi * 100, 1))
-    assert out.reason == "x_lim" and out.reward == pytest.approx(25.0)
+    assert out.reason == "x_lim" and out.reward == 0.0
+    # The roll turned pays as it happens; rolling back takes it back, and beyond one turn
+    # nothing more is paid.
+    m.reset()
+    paid = [m.step(_s6(1.0, 0.0, 0.0, 15.0, 0.0, p, 1)).reward for p in (10.0, 10.0, -5.0)]
+    assert paid == pytest.approx([50 * 0.1 / (2 * math.pi), 50 * 0.1 / (2 * math.pi),
+                                  -50 * 0.05 / (2 * math.pi)])
+    m.reset()
+    paid = [m.step(_s6(1.0, 0.0, 0.0, 15.0, 0.0, 400.0, 1)).reward for _ in range(3)]
+    assert paid == pytest.approx([50 * 4 / (2 * math.pi), 50 * (1 - 4 / (2 * math.pi)), 0.0])
+    assert Roll(w_roll=0.0).step(_s6(1.0, 0.0, 0.0, 15.0, 0.0, 10.0, 1)).reward == 0.0
     with pytest.raises(ManoeuvreError, match="y_lim"):
         Roll(y_lim=0.0)
     # Registered through the manoeuvre API: named by the env, its parameters checked there.
