@@ -134,7 +134,7 @@ class UnknownParameterError(ManoeuvreError, TypeError):
 RESERVED_NAMES = frozenset({
     "manoeuvre", "manoeuvres", "reduced_observation", "start", "airspeed", "airspeed_noise",
     "alpha_noise", "gamma_noise", "max_steps", "render_mode", "root", "wind",
-    "wind_randomisation", "air_data", "actuator",
+    "wind_randomisation", "air_data", "actuator", "six_dof",
 })
 _NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 _META = "jsbsim_mxs"  # key of a field's metadata holding what param() declared

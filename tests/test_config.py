@@ -135,7 +135,7 @@ def test_preset_file_writes_out_every_ppo_key_under_a_comment_header(name):
 def test_preset_names_are_case_insensitive_and_checked():
     assert load_preset("e") == load_preset("E")
     assert preset_path("g").name == "G.toml"
-    with pytest.raises(ConfigError, match="A, A-wind, B, C, C-wind, D, E, E-wind, F, G"):
+    with pytest.raises(ConfigError, match="A, A-wind, B, C, C-wind, D, E, E-wind, F, G, roll"):
         load_preset("Z")
 
 
