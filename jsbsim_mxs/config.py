@@ -1,9 +1,26 @@
 """Run configurations: one declarative TOML file per training run (in the style of rl-zoo3).
 
 A file has a top-level ``description`` and the tables ``[env]`` (keyword arguments of the
-Gymnasium environment), ``[policy]`` (network shape), ``[ppo]`` (SB3 PPO settings) and ``[train]``.
-Every key is optional except ``env.manoeuvre`` or ``env.manoeuvres``; unknown keys are errors, so a
-typo never silently falls back to a default. The seven published runs ship as presets A-G.
+Gymnasium environment), ``[policy]`` (network shape), the trainer's table and ``[train]``, and
+optionally ``[normalize]``. Every key is optional except ``env.manoeuvre`` or ``env.manoeuvres``;
+unknown keys are errors, so a typo never silently falls back to a default. The seven published
+runs ship as presets A-G.
+
+The trainer is ``train.algo``: ``"PPO"`` (the default, the published one), ``"SAC"`` or ``"TD3"``
+(SB3's). Its keyword arguments go in the table named after it, ``[ppo]``, ``[sac]`` or ``[td3]``
+(only the chosen one may be given). ``[ppo]`` always holds the ten published keys, range-checked;
+any other keyword of the algorithm's constructor (``target_kl``, ``use_sde``, ``buffer_size``,
+``learning_starts``, ...) may be added and is checked against SB3's own signature: an unknown key
+or a value of the wrong type is an error listing the valid keys. ``[sac]`` and ``[td3]`` are
+written out with every SB3 default resolved. ``action_noise`` of SAC/TD3 is a number: the sigma of
+Gaussian noise on the [-1, 1] action. ``[policy]`` has ``depth``, ``width`` and ``activation`` (the
+``net_arch`` and ``activation_fn``) and takes any other keyword of the algorithm's policy class
+(``log_std_init``, ``ortho_init``, ...), checked the same way. Keywords that name Python objects
+(classes, schedules) and the ones the trainer sets itself (env, seed, device, ...) are refused.
+
+``[normalize]`` switches SB3's ``VecNormalize`` on: ``obs`` and/or ``reward`` (both off by default;
+the table is written only when one is on), ``clip_obs``, ``clip_reward``, ``epsilon``. The
+statistics are saved with the model and used, frozen, wherever the policy flies.
 
 A manoeuvre is named as the environment takes it: a registered name, ``"package.module:Class"``
 or ``"path/to/file.py:Class"`` (a relative path is relative to the config file). Its parameters
@@ -27,6 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from jsbsim_mxs.algorithms import ALGORITHMS, KeywordError
 from jsbsim_mxs.manoeuvres import (
     Manoeuvre,
     ManoeuvreError,
@@ -154,7 +172,10 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         "vf_coef": (0.5, _NON_NEGATIVE),
         "max_grad_norm": (0.5, _POSITIVE),
     },
+    "sac": {},  # SAC's keywords: SB3's signature (see _algo_params)
+    "td3": {},
     "train": {
+        "algo": ("PPO", _choice(*ALGORITHMS)),  # written only when not PPO
         "timesteps": (500_000, _int(1)),
         "seed": (0, _int(0, 2**32 - 1)),  # numpy seeds are 0..2**32-1
         "n_envs": (1, _int(1)),
@@ -164,8 +185,19 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         "eval_every": (20_000, _int(0)),  # steps between evaluations during training; 0: none
         "eval_during_episodes": (3, _int(1)),  # episodes per manoeuvre of each of those
     },
+    "normalize": {  # SB3 VecNormalize; written only when obs or reward is on
+        "obs": (False, _BOOL),
+        "reward": (False, _BOOL),
+        "clip_obs": (10.0, _POSITIVE),
+        "clip_reward": (10.0, _POSITIVE),
+        "epsilon": (1e-8, _POSITIVE),
+    },
 }
+# The trainer's table of each algorithm; keys beyond _SCHEMA's are checked against SB3.
+ALGO_TABLES = {"PPO": "ppo", "SAC": "sac", "TD3": "td3"}
 _DESCRIPTION = _Rule("a string", lambda v: isinstance(v, str))
+# Tables whose keys go beyond the schema: manoeuvre parameters, SB3 keywords.
+_OPEN_TABLES = ("env", "policy", *ALGO_TABLES.values())
 
 
 def _defaults(table: str) -> dict[str, Any]:
@@ -221,7 +253,25 @@ class RunConfig:
     policy: dict[str, Any]
     ppo: dict[str, Any]
     train: dict[str, Any]
+    sac: dict[str, Any] = field(default_factory=dict)  # held only when train.algo chooses it
+    td3: dict[str, Any] = field(default_factory=dict)
+    normalize: dict[str, Any] = field(default_factory=lambda: _defaults("normalize"))
     source: str = field(default="<memory>", compare=False)
+
+    @property
+    def algo(self) -> str:
+        """The trainer: "PPO", "SAC" or "TD3"."""
+        return self.train["algo"]
+
+    @property
+    def algo_table(self) -> dict[str, Any]:
+        """The chosen trainer's keyword arguments (``self.ppo`` for PPO)."""
+        return getattr(self, ALGO_TABLES[self.algo])
+
+    @property
+    def normalized(self) -> bool:
+        """Whether training wraps the envs in a VecNormalize."""
+        return bool(self.normalize["obs"] or self.normalize["reward"])
 
     def env_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for ``gymnasium.make(self.env_id(), **kwargs)``."""
@@ -245,21 +295,49 @@ class RunConfig:
         """The run's environment, unwrapped (no TimeLimit: ``max_steps`` ends episodes)."""
         return self.env_class()(**{**self.env_kwargs(), **overrides})
 
-    def ppo_kwargs(self) -> dict[str, Any]:
-        """PPO constructor keywords; policy ("MlpPolicy"), env, seed and verbose are left out."""
+    def algo_kwargs(self) -> dict[str, Any]:
+        """The trainer's constructor keywords; policy ("MlpPolicy"), env, seed, device and
+        verbose are left out (``algorithms.build_model`` adds them)."""
         import torch  # heavy: only the trainer needs it
 
         activation = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[self.policy["activation"]]
         layers = [self.policy["width"]] * self.policy["depth"]
-        net_arch = {"pi": list(layers), "vf": list(layers)}
-        return {**self.ppo, "policy_kwargs": {"net_arch": net_arch, "activation_fn": activation}}
+        critic = "vf" if self.algo == "PPO" else "qf"
+        net_arch = {"pi": list(layers), critic: list(layers)}
+        extra = {k: v for k, v in self.policy.items() if k not in _SCHEMA["policy"]}
+        return {**self.algo_table,
+                "policy_kwargs": {"net_arch": net_arch, "activation_fn": activation, **extra}}
+
+    def ppo_kwargs(self) -> dict[str, Any]:
+        """PPO constructor keywords (a PPO run's ``algo_kwargs``)."""
+        if self.algo != "PPO":
+            raise ConfigError(f"{self.source}: train.algo is {self.algo}, not PPO")
+        return self.algo_kwargs()
 
     def to_toml(self) -> str:
-        """Every setting written out, in a fixed order; load_config reads it back unchanged."""
+        """Every setting written out, in a fixed order; load_config reads it back unchanged.
+        Only the chosen trainer's table is written, ``train.algo`` only when it is not PPO and
+        ``[normalize]`` only when it is on, so a published run's file is as it always was."""
         lines = [f"description = {_toml(self.description)}"]
         for table in _SCHEMA:
             values = getattr(self, table)
-            items = _env_items(values) if table == "env" else values.items()
+            if table in ALGO_TABLES.values() and table != ALGO_TABLES[self.algo]:
+                continue
+            if table == "normalize" and not self.normalized:
+                continue
+            if table == "env":
+                items: Any = _env_items(values)
+            elif table == "train":
+                items = [(k, v) for k, v in values.items() if k != "algo" or v != "PPO"]
+            else:
+                items = values.items()
+            if table == "ppo":  # the published keys, then any others in name order
+                items = [*((k, values[k]) for k in _SCHEMA["ppo"]),
+                         *sorted((k, v) for k, v in values.items() if k not in _SCHEMA["ppo"])]
+            if table == "policy":
+                items = [*((k, values[k]) for k in _SCHEMA["policy"]),
+                         *sorted((k, v) for k, v in values.items()
+                                 if k not in _SCHEMA["policy"])]
             lines += ["", f"[{table}]", *(f"{key} = {_toml(value)}" for key, value in items)]
         return "\n".join(lines) + "\n"
 
@@ -331,8 +409,8 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
         given = raw.get(table, {})
         if not isinstance(given, dict):
             fail(f"{table} must be a table, got {given!r}")
-        for key in given:
-            if key not in schema and table != "env":  # [env] also holds manoeuvre parameters
+        for key in given:  # [env] also holds manoeuvre parameters, these SB3 keywords
+            if key not in schema and table not in _OPEN_TABLES:
                 fail(f"unknown key {table}.{key}; valid keys: {', '.join(schema)}")
         tables[table] = dict(getattr(base, table)) if base else _defaults(table)
         tables[table].update({k: check(f"{table}.{k}", schema[k][1], v) for k, v in given.items()
@@ -340,6 +418,7 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     description = base.description if base else ""
     if "description" in raw:
         description = check("description", _DESCRIPTION, raw["description"])
+    _resolve_trainer(tables, raw, base, fail)
 
     env, explicit = tables["env"], set(raw.get("env", {}))
     if base:  # an override choosing manoeuvre(s) replaces the other form from the base config
@@ -362,6 +441,43 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     if not AIRSPEED_RANGE[0] <= speed - noise <= speed + noise <= AIRSPEED_RANGE[1]:
         fail(f"env.airspeed_noise must keep airspeed within 10..25 m/s, got {speed:g} ± {noise:g}")
     return RunConfig(description, source=source, **tables)
+
+
+def _resolve_trainer(tables: dict[str, dict[str, Any]], raw: Mapping[str, Any],
+                     base: RunConfig | None, fail: Callable[[str], Any]) -> None:
+    """Settle the trainer's table, the policy's extra keywords and [normalize] in place."""
+    from . import algorithms
+
+    algo = tables["train"]["algo"]
+    own = ALGO_TABLES[algo]
+    for name, table in ALGO_TABLES.items():
+        if table == own:
+            continue
+        if raw.get(table):
+            fail(f"[{table}] holds {name} settings but train.algo is {algo!r}; set "
+                 f"train.algo = {name!r} or move them to [{own}]")
+        tables[table] = _defaults(table)  # unused: no leftovers in equality
+    if not tables[own]:  # SAC/TD3 newly chosen: every SB3 default, written out
+        tables[own] = algorithms.defaults(algo)
+    try:
+        for key, value in raw.get(own, {}).items():
+            if key not in _SCHEMA[own]:
+                tables[own][key] = algorithms.check(algo, "algo", f"{own}.{key}", value,
+                                                    tuple(_SCHEMA[own]))
+        # Every extra policy keyword, also one inherited from a base with another trainer.
+        given = {k: v for k, v in raw.get("policy", {}).items() if k not in _SCHEMA["policy"]}
+        for key, value in {**tables["policy"], **given}.items():
+            if key not in _SCHEMA["policy"]:
+                tables["policy"][key] = algorithms.check(algo, "policy", f"policy.{key}",
+                                                         value, tuple(_SCHEMA["policy"]))
+    except KeywordError as exc:
+        fail(str(exc))
+    if base is not None and base.algo != algo:  # a switched trainer starts from its defaults
+        explicit = set(raw.get(own, {}))
+        fresh = algorithms.defaults(algo) if own != "ppo" else _defaults("ppo")
+        tables[own] = {**fresh, **{k: v for k, v in tables[own].items() if k in explicit}}
+    if not (tables["normalize"]["obs"] or tables["normalize"]["reward"]):
+        tables["normalize"] = _defaults("normalize")
 
 
 def _resolve_manoeuvres(env: dict[str, Any], given: Mapping[str, Any], base: RunConfig | None,
@@ -521,7 +637,8 @@ def load_waypoints(path: str | os.PathLike[str]) -> tuple[tuple[float, float], .
 def describe_changes(base: RunConfig, new: RunConfig) -> str:
     """A truthful description of `new`, a modified `base`: the base's, with what differs named.
 
-    Only what defines the task and the learner counts ([env], [policy], [ppo]); seed, length and
+    Only what defines the task and the learner counts ([env], [policy], the trainer and its
+    table, [normalize]); seed, length and
     the other [train] settings are recorded in the run folder anyway. An explicitly changed
     description is kept as given.
     """
@@ -532,7 +649,9 @@ def describe_changes(base: RunConfig, new: RunConfig) -> str:
     for key, value in new_env.items():
         if key not in old_env or old_env[key] != value:
             changes.append(f"env.{key} = {_toml(value)}")
-    for table in ("policy", "ppo"):
+    if new.algo != base.algo:
+        changes.append(f"train.algo = {_toml(new.algo)}")
+    for table in ("policy", ALGO_TABLES[new.algo], "normalize"):
         old, now = getattr(base, table), getattr(new, table)
         changes += [f"{table}.{k} = {_toml(v)}" for k, v in now.items() if old.get(k) != v]
     if not changes:

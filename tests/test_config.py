@@ -173,6 +173,7 @@ def test_minimal_file_takes_defaults(tmp_path):
     }
     assert cfg.description == ""
     assert cfg.train == {
+        "algo": "PPO",
         "timesteps": 500_000,
         "seed": 0,
         "n_envs": 1,
