@@ -653,6 +653,10 @@ def describe_changes(base: RunConfig, new: RunConfig) -> str:
         changes.append(f"train.algo = {_toml(new.algo)}")
     for table in ("policy", ALGO_TABLES[new.algo], "normalize"):
         old, now = getattr(base, table), getattr(new, table)
+        if table == ALGO_TABLES[new.algo] and new.algo != base.algo:  # against its defaults
+            from .algorithms import defaults
+
+            old = _defaults("ppo") if table == "ppo" else defaults(new.algo)
         changes += [f"{table}.{k} = {_toml(v)}" for k, v in now.items() if old.get(k) != v]
     if not changes:
         return base.description

@@ -1,4 +1,4 @@
-"""A trained PPO policy's deterministic action, computed so that batching cannot change it.
+"""A trained policy's deterministic action, computed so that batching cannot change it.
 
 SB3's `predict` runs the network through torch, whose matrix kernels (MKL) are chosen by batch
 size: the same observation gives an action differing in the last float32 bit alone, in a batch of
@@ -9,6 +9,11 @@ space, as `predict(deterministic=True)` does) in float64 numpy with a fixed orde
 per element: each layer's sum over its inputs is accumulated one input after another, every
 product and addition rounded on its own, so a row's action depends on that row only. It agrees
 with SB3's float32 result to float32 rounding (about 1e-7 relative).
+
+PPO's actor gives the mean action clipped to the box; SAC's the mean squashed by tanh and TD3's
+actor output (which ends in tanh), both scaled from [-1, 1] to the box, as SB3's `predict` does.
+A model trained with observation normalisation (`normalize.NormalizedModel`) has its observations
+normalised first, with the frozen statistics, exactly as its `predict` does.
 """
 
 from __future__ import annotations
@@ -29,26 +34,51 @@ def _layer(linear: Any) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(w.T), linear.bias.detach().cpu().double().numpy()
 
 
+def _actor(policy: Any) -> tuple[list[Any], Any, bool, Any]:
+    """(hidden modules, output layer, tanh-squashed, features extractor) of a PPO, SAC or TD3
+    MlpPolicy's deterministic actor."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.sac.policies import SACPolicy
+    from stable_baselines3.td3.policies import TD3Policy
+    from torch import nn
+
+    if isinstance(policy, ActorCriticPolicy):
+        if policy.squash_output:
+            raise PolicyError(f"{type(policy).__name__}: squash_output is not supported")
+        return (list(policy.mlp_extractor.policy_net), policy.action_net, False,
+                policy.pi_features_extractor)
+    if isinstance(policy, SACPolicy):
+        actor = policy.actor
+        if actor.use_sde:
+            raise PolicyError("SAC with gSDE is not supported")
+        return list(actor.latent_pi), actor.mu, True, actor.features_extractor
+    if isinstance(policy, TD3Policy):
+        mods = list(policy.actor.mu)
+        if len(mods) < 2 or not isinstance(mods[-1], nn.Tanh):
+            raise PolicyError("the TD3 actor does not end in tanh")
+        return mods[:-2], mods[-2], True, policy.actor.features_extractor
+    raise PolicyError(f"{type(policy).__name__}: only PPO, SAC and TD3 MlpPolicy actors are "
+                      "supported")
+
+
 class DeterministicPolicy:
-    """The deterministic action of an SB3 `MlpPolicy` PPO model, row by row independent."""
+    """The deterministic action of an SB3 `MlpPolicy` PPO, SAC or TD3 model, row by row
+    independent."""
 
     def __init__(self, model: Any) -> None:
         from gymnasium import spaces
-        from stable_baselines3.common.policies import ActorCriticPolicy
         from stable_baselines3.common.torch_layers import FlattenExtractor
         from torch import nn
 
         policy = model.policy
-        if not isinstance(policy, ActorCriticPolicy) or policy.squash_output or policy.use_sde:
-            raise PolicyError(f"{type(policy).__name__}: only an MlpPolicy actor-critic without "
-                              "squashing or gSDE is supported")
+        modules, head, self.squashed, extractor = _actor(policy)
         obs_space, act_space = policy.observation_space, policy.action_space
         if not (isinstance(obs_space, spaces.Box) and len(obs_space.shape) == 1
                 and isinstance(act_space, spaces.Box) and len(act_space.shape) == 1
-                and isinstance(policy.pi_features_extractor, FlattenExtractor)):
+                and isinstance(extractor, FlattenExtractor)):
             raise PolicyError("only flat Box observations and actions are supported")
+        self.normalizer = getattr(model, "obs_normalizer", None)
         self.layers: list[tuple[np.ndarray, np.ndarray, Any]] = []
-        modules = list(policy.mlp_extractor.policy_net)
         i = 0
         while i < len(modules):
             lin = modules[i]
@@ -63,9 +93,9 @@ class DeterministicPolicy:
                 i += 1
             self.layers.append((*_layer(lin), act))
             i += 1
-        if not isinstance(policy.action_net, nn.Linear):
+        if not isinstance(head, nn.Linear):
             raise PolicyError("the action head is not a linear layer")
-        self.layers.append((*_layer(policy.action_net), None))
+        self.layers.append((*_layer(head), None))
         self.n_obs = int(obs_space.shape[0])
         self.low = act_space.low.astype(np.float64)
         self.high = act_space.high.astype(np.float64)
@@ -75,6 +105,8 @@ class DeterministicPolicy:
         x = np.asarray(obs, dtype=np.float64)
         if x.ndim != 2 or x.shape[1] != self.n_obs:
             raise ValueError(f"observations must have shape (N, {self.n_obs}), got {x.shape}")
+        if self.normalizer is not None:  # row by row elementwise: batching cannot change it
+            x = self.normalizer(np.asarray(obs, dtype=np.float32)).astype(np.float64)
         for wt, b, act in self.layers:
             # y = b + x_0 w_0 + x_1 w_1 + ..., in that order for every element: no BLAS kernel
             # whose blocking, and so whose rounding, would depend on the batch size.
@@ -84,6 +116,8 @@ class DeterministicPolicy:
                 np.multiply(x[:, k:k + 1], wt[k], out=term)
                 y += term
             x = y if act is None else act(y)
+        if self.squashed:  # SB3's unscale_action of the tanh output
+            return self.low + 0.5 * (np.tanh(x) + 1.0) * (self.high - self.low)
         return np.clip(x, self.low, self.high)
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,

@@ -9,10 +9,13 @@ both go through this module, and neither imports the other.
                         commit, fits hash, and each training session with its command line
       command.txt       one line per training session: the command that ran it
       model.zip         the final model (once training has finished)
+      vecnormalize.pkl  with [normalize]: the VecNormalize statistics of model.zip (the same
+                        bytes are inside model.zip, best_model.zip and every checkpoint)
       best_model.zip    the model that did best in the evaluations during training
       evaluations.csv   every evaluation during training
-      checkpoints/      ckpt_<steps>_steps.zip, each taken after a PPO update: weights, optimiser,
-                        step count and the RNG states of torch, numpy, Python and every env
+      checkpoints/      ckpt_<steps>_steps.zip, each taken after an update: weights, optimiser,
+                        step count and the RNG states of torch, numpy, Python and every env;
+                        SAC/TD3: ckpt_<steps>_steps_replay_buffer.pkl beside the newest one
       monitor/          SB3 Monitor episode logs, one CSV per training env
       tb/               TensorBoard logs
       eval/             the evaluation flight: CSVs, summary.json and figures
@@ -35,6 +38,7 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+from . import normalize
 from .config import ConfigError, RunConfig
 from .config import load_config as _load_config_file
 from .files import OutputError, atomic_path, check_output, temporaries, write_atomic
@@ -58,6 +62,8 @@ LOCK = ".lock"
 FORMAT = "jsbsim-mxs run"
 FORMAT_VERSION = 1
 CHECKPOINT_RE = re.compile(r"^ckpt_(\d+)_steps\.zip$")
+REPLAY_RE = re.compile(r"^ckpt_(\d+)_steps_replay_buffer\.pkl$")
+VECNORMALIZE = normalize.VECNORMALIZE
 #: The zip member of a checkpoint holding the RNG states (SB3 ignores members it does not know).
 STATE_MEMBER = "jsbsim_mxs_state.json"
 EVALUATION_COLUMNS = ("session", "timesteps", "manoeuvre", "episodes", "success_rate",
@@ -278,14 +284,47 @@ def clean_temporaries(run: Path) -> list[Path]:
     return removed
 
 
-def save_model(model: Any, path: Path, state: dict[str, Any] | None = None) -> Path:
-    """`model.save` to a temporary name, the RNG `state` added inside, then one rename."""
+def save_model(model: Any, path: Path, state: dict[str, Any] | None = None,
+               vecnormalize: bytes | None = None) -> Path:
+    """`model.save` to a temporary name, the RNG `state` and the VecNormalize statistics added
+    inside, then one rename."""
     with atomic_path(path, suffix=".zip") as tmp:
         model.save(tmp)
         if state is not None:
             with zipfile.ZipFile(tmp, "a", compression=zipfile.ZIP_DEFLATED) as zf:
                 zf.writestr(STATE_MEMBER, json.dumps(state))
+        if vecnormalize is not None:
+            normalize.write_member(tmp, vecnormalize)
     return path
+
+
+def save_vecnormalize(run: Path, data: bytes) -> Path:
+    """vecnormalize.pkl beside model.zip (the bytes VecNormalize.save writes)."""
+    return write_atomic(run / VECNORMALIZE, data)
+
+
+def replay_buffer_path(checkpoint: Path) -> Path:
+    """Where the replay buffer of an off-policy checkpoint is saved."""
+    return checkpoint.with_name(checkpoint.name.removesuffix(".zip") + "_replay_buffer.pkl")
+
+
+def save_replay_buffer(model: Any, checkpoint: Path) -> Path:
+    """The model's replay buffer beside `checkpoint` (written before the checkpoint itself, so
+    a checkpoint never lacks the buffer it was taken with)."""
+    path = replay_buffer_path(checkpoint)
+    with atomic_path(path, suffix=".pkl") as tmp:
+        model.save_replay_buffer(tmp)
+    return path
+
+
+def prune_replay_buffers(checkpoint: Path) -> None:
+    """Remove the replay buffers of checkpoints older than `checkpoint`: a buffer holds up to
+    buffer_size x (2 observations + action + reward), so only the newest is kept."""
+    keep = replay_buffer_path(checkpoint)
+    for p in checkpoint.parent.iterdir():
+        if REPLAY_RE.match(p.name) and p != keep:
+            with contextlib.suppress(OSError):
+                p.unlink()
 
 
 def read_state(path: Path) -> dict[str, Any] | None:
@@ -299,9 +338,19 @@ def read_state(path: Path) -> dict[str, Any] | None:
         return None
 
 
+def _algo(run: Path) -> str:
+    try:
+        return load_config(run).algo
+    except RunError:
+        return "PPO"  # no readable config: the one trainer older runs had
+
+
 def load_model(run: Path, name: str = MODEL, **kwargs: Any) -> Any:
-    """A run's model (model.zip by default) as an SB3 PPO, on the CPU."""
-    from stable_baselines3 import PPO
+    """A run's model (model.zip by default), of the run's algorithm, on the CPU. A run trained
+    with observation normalisation gives it back normalising, frozen
+    (`normalize.NormalizedModel`): with the statistics saved inside that zip, else (model.zip
+    of older layouts) vecnormalize.pkl beside it."""
+    from .algorithms import model_class
 
     path = run / name
     if not path.exists():
@@ -311,12 +360,33 @@ def load_model(run: Path, name: str = MODEL, **kwargs: Any) -> Any:
     problem = model_problem(path)
     if problem:
         raise RunError(f"{path}: {problem}")
+    algo = _algo(run)
     try:
-        return PPO.load(path, device="cpu", **kwargs)
+        model = model_class(algo).load(path, device="cpu", **kwargs)
     except Exception as exc:  # SB3 raises anything from AssertionError to pickle errors
         first = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else ""
-        raise RunError(f"{path}: not a loadable PPO model ({type(exc).__name__}"
+        raise RunError(f"{path}: not a loadable {algo} model ({type(exc).__name__}"
                        f"{': ' + first if first else ''})") from None
+    return normalize.frozen(model, load_vecnormalize(run, name))
+
+
+def load_vecnormalize(run: Path, name: str = MODEL) -> Any:
+    """The VecNormalize saved with model `name` of `run` (not wrapping an env), or None."""
+    path = run / name
+    data = normalize.read_member(path)
+    where = f"{path} ({VECNORMALIZE})"
+    if data is None and name == MODEL and (run / VECNORMALIZE).is_file():
+        where = str(run / VECNORMALIZE)
+        try:
+            data = (run / VECNORMALIZE).read_bytes()
+        except OSError as exc:
+            raise RunError(f"{where}: unreadable ({exc.strerror})") from None
+    if data is None:
+        return None
+    try:
+        return normalize.loads(data, where)
+    except ValueError as exc:
+        raise RunError(str(exc)) from None
 
 
 # --- evaluations during training --------------------------------------------------------------

@@ -1,13 +1,18 @@
-"""Train a PPO agent for a manoeuvre into a run folder; resume or extend a run.
+"""Train an agent (SB3 PPO, SAC or TD3) for a manoeuvre into a run folder; resume or extend a run.
 
-The run folder's layout is `jsbsim_mxs.runs`'. With `n_envs = 1` the algorithm is exactly the
-published one (SB3 PPO, MlpPolicy, defaults); more environments collect the same number of steps
-per update from several copies, which is faster but a different batch.
+The run folder's layout is `jsbsim_mxs.runs`'. With PPO and `n_envs = 1` the algorithm is exactly
+the published one (SB3 PPO, MlpPolicy, defaults); more environments collect the same number of
+steps per update from several copies, which is faster but a different batch.
 
-PPO trains whole rollouts of `n_steps * n_envs` steps, so the total is rounded up to a whole
-number of rollouts (and the run says so). Checkpoints are taken right after a PPO update, at the
-start of the next rollout, and hold the weights, the optimiser, the step count and the RNG states
-of torch, numpy, Python and every training env. Ctrl-C (or SIGTERM) stops at the next step and
+PPO trains whole rollouts of `n_steps * n_envs` steps (SAC and TD3: `train_freq * n_envs`), so
+the total is rounded up to a whole number of rollouts (and the run says so). Checkpoints are taken
+right after an update, at the start of the next rollout, and hold the weights, the optimiser, the
+step count and the RNG states of torch, numpy, Python and every training env; with `[normalize]`
+the VecNormalize statistics too (inside the zip; `jsbsim_mxs.normalize`). SAC and TD3 learn from
+a replay buffer, which is learning state as much as the weights: the newest checkpoint has it
+beside it (`ckpt_N_steps_replay_buffer.pkl`; only the newest, as it holds up to `buffer_size`
+transitions), and a resume from that checkpoint restores it (from an older one it says it cannot,
+and starts with an empty buffer). Ctrl-C (or SIGTERM) stops at the next step and
 saves the state of the last update; a second Ctrl-C does not interrupt that save. What a
 checkpoint cannot hold is the episode in flight: SB3 resets the envs when learning starts, so a
 resumed run starts fresh episodes where the uninterrupted one flew on (`tools/measure_resume.py`
@@ -17,7 +22,8 @@ Every `train.eval_every` steps (and at the end) the policy is evaluated, determi
 separate env: success rate, terminal reward and end reasons go to TensorBoard (`eval/...`, per
 manoeuvre for multi-manoeuvre runs) and to evaluations.csv, and the best so far (success rate,
 then terminal reward; means over manoeuvres) is kept as best_model.zip. That evaluation uses no
-global random generator, so it leaves training exactly as it would be without it.
+global random generator, so it leaves training exactly as it would be without it, and sees the
+observations normalised with the statistics of that moment, frozen.
 """
 
 from __future__ import annotations
@@ -37,7 +43,8 @@ from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Any
 
-from . import runs
+from . import normalize, runs
+from .algorithms import OFF_POLICY, build_model, model_class
 from .config import RunConfig
 from .files import make_folder, write_atomic
 from .runs import RunError
@@ -104,12 +111,17 @@ def _now() -> str:
 
 
 def rollout_steps(cfg: RunConfig) -> int:
-    """Steps PPO collects before each update."""
-    return int(cfg.ppo["n_steps"]) * int(cfg.train["n_envs"])
+    """Steps collected before each update: PPO's n_steps, SAC's and TD3's train_freq (in steps;
+    1 when it counts episodes), times the number of envs."""
+    if cfg.algo not in OFF_POLICY:
+        return int(cfg.algo_table["n_steps"]) * int(cfg.train["n_envs"])
+    freq = cfg.algo_table.get("train_freq", 1)
+    steps = freq if isinstance(freq, int) else (int(freq[0]) if freq[1] == "step" else 1)
+    return steps * int(cfg.train["n_envs"])
 
 
 def whole_rollouts(steps: int, cfg: RunConfig) -> int:
-    """`steps` rounded up to whole rollouts: what PPO really trains."""
+    """`steps` rounded up to whole rollouts: what the trainer really trains."""
     rollout = rollout_steps(cfg)
     return -(-int(steps) // rollout) * rollout
 
@@ -149,6 +161,37 @@ def make_vec_env(cfg: RunConfig, seed: int | None, monitor_dir: Path | None = No
     if seed is not None:
         venv.seed(seed)
     return venv
+
+
+def normalized_env(cfg: RunConfig, venv: Any, saved: bytes | None = None) -> Any:
+    """`venv` in the VecNormalize of `[normalize]` (training: statistics update), fresh or the
+    one `saved` with a checkpoint; `venv` itself without `[normalize]`."""
+    if not cfg.normalized:
+        return venv
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if saved is not None:
+        vn = normalize.loads(saved, "checkpoint")
+        vn.set_venv(venv)
+        vn.training = True
+        return vn
+    n = cfg.normalize
+    return VecNormalize(venv, training=True, norm_obs=n["obs"], norm_reward=n["reward"],
+                        clip_obs=n["clip_obs"], clip_reward=n["clip_reward"],
+                        gamma=float(cfg.algo_table.get("gamma", 0.99)), epsilon=n["epsilon"])
+
+
+def _vecnormalize(model: Any) -> Any:
+    """The model's VecNormalize, or None."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    env = model.get_env()
+    return env if isinstance(env, VecNormalize) else None
+
+
+def _inner(venv: Any) -> Any:
+    """The VecEnv under any wrappers (its seeds are the ones reset queues)."""
+    return getattr(venv, "unwrapped", venv)
 
 
 # --- RNG states -------------------------------------------------------------------------------
@@ -271,7 +314,11 @@ class _Session:
         folder = self.run / runs.CHECKPOINTS
         make_folder(folder)
         path = folder / f"ckpt_{steps}_steps.zip"
-        runs.save_model(model, path, state)
+        if self.cfg.algo in OFF_POLICY:
+            runs.save_replay_buffer(model, path)
+        runs.save_model(model, path, state, _norm_bytes(model))
+        if self.cfg.algo in OFF_POLICY:
+            runs.prune_replay_buffers(path)
         self.update_meta(timesteps_done=steps, last_checkpoint=f"{runs.CHECKPOINTS}/{path.name}")
         return path
 
@@ -281,13 +328,13 @@ class _Session:
 
         if self.eval_env is None:
             self.eval_env = self.cfg.make_env()
-        result = evaluate_policy(model, self.eval_env, episodes=self.eval_episodes,
-                                 seed=EVAL_SEED)
+        result = evaluate_policy(normalize.frozen(model, _vecnormalize(model)), self.eval_env,
+                                 episodes=self.eval_episodes, seed=EVAL_SEED)
         head = headline(result)
         key = (head["success_rate"], head["terminal_reward_mean"])
         is_best = self.best_key is None or key > self.best_key
         if is_best:
-            runs.save_model(model, self.run / runs.BEST_MODEL)
+            runs.save_model(model, self.run / runs.BEST_MODEL, vecnormalize=_norm_bytes(model))
             self.best_key = key
             self.meta["best"] = {
                 "timesteps": steps, "session": len(self.meta["sessions"]),
@@ -369,6 +416,19 @@ class _Session:
             self.bar.close()
 
 
+def _norm_bytes(model: Any) -> bytes | None:
+    vn = _vecnormalize(model)
+    return None if vn is None else normalize.dumps(vn)
+
+
+def _save_final(run: Path, model: Any) -> None:
+    """model.zip, and vecnormalize.pkl beside it (first: model.zip marks the run done)."""
+    data = _norm_bytes(model)
+    if data is not None:
+        runs.save_vecnormalize(run, data)
+    runs.save_model(model, run / runs.MODEL, vecnormalize=data)
+
+
 def _hooks(session: _Session):
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -396,7 +456,8 @@ def _learn(run: Path, cfg: RunConfig, meta: dict[str, Any], model: Any, venv: An
         session.update_meta(status="running")
         if total > start:
             model.learn(total_timesteps=total - start, callback=_hooks(session),
-                        reset_num_timesteps=new, tb_log_name="ppo", progress_bar=False)
+                        reset_num_timesteps=new, tb_log_name=cfg.algo.lower(),
+                        progress_bar=False)
     except BaseException as exc:
         session.close()
         session.meta["sessions"][-1].update(status="failed", ended=_now())
@@ -423,7 +484,7 @@ def _learn(run: Path, cfg: RunConfig, meta: dict[str, Any], model: Any, venv: An
         session.evaluate(model, steps)
     if steps > start or not (run / runs.MODEL).is_file():
         session.checkpoint(model, steps, rng_state(model))
-        runs.save_model(model, run / runs.MODEL)
+        _save_final(run, model)
     session.meta["sessions"][-1].update(status="finished", ended=_now())
     session.update_meta(status="finished", timesteps_done=steps)
     venv.close()
@@ -491,8 +552,6 @@ def train(cfg: RunConfig, out: Path, *, resume: bool = False, progress: bool = T
 
 def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[str],
              progress: bool, stop: _Stop) -> Path:
-    from stable_baselines3 import PPO
-
     from .fits import load_fits
 
     seed = int(cfg.train["seed"])
@@ -500,7 +559,7 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise RunError(f"{out}: cannot create the run folder ({exc.strerror or exc})") from None
-    note = (f" ({requested:,} asked for, rounded up: PPO trains whole rollouts of "
+    note = (f" ({requested:,} asked for, rounded up: {cfg.algo} trains whole rollouts of "
             f"{rollout_steps(cfg):,} steps)" if total != requested else "")
     print(f"training {cfg.description} for {total:,} steps{note} into {out}")
     with runs.RunLock(out):
@@ -508,7 +567,8 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
             "format": runs.FORMAT, "format_version": runs.FORMAT_VERSION,
             "description": cfg.description, "seed": seed, "timesteps_requested": requested,
             "timesteps_planned": total, "rollout_steps": rollout_steps(cfg),
-            "n_envs": int(cfg.train["n_envs"]), "versions": _versions(), **_git_state(),
+            "n_envs": int(cfg.train["n_envs"]), "algo": cfg.algo,
+            "normalize": cfg.normalized, "versions": _versions(), **_git_state(),
             "fits_sha256": load_fits().sha256, "config": runs.CONFIG, "started": _now(),
             "manoeuvres": _manoeuvre_sources(cfg),
             "status": "running", "timesteps_done": 0, "wall_time_s": 0.0, "steps_per_s": None,
@@ -520,15 +580,29 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
         runs.append_command(out, argv)
         try:
             make_folder(out / runs.MONITOR)
-            venv = make_vec_env(cfg, seed, out / runs.MONITOR)
-            model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
-                        tensorboard_log=str(out / runs.TB), **cfg.ppo_kwargs())
+            venv = normalized_env(cfg, make_vec_env(cfg, seed, out / runs.MONITOR))
+            model = build_model(cfg.algo, venv, cfg.algo_kwargs(), seed=seed,
+                                tensorboard_log=str(out / runs.TB))
         except BaseException as exc:
             meta.update(status="failed", error=f"{type(exc).__name__}: {exc}"[:500])
             runs.write_metadata(out, meta)
             raise
         return _learn(out, cfg, meta, model, venv, start=0, total=total, progress=progress,
                       new=True, stop=stop)
+
+
+def _restore_buffer(model: Any, checkpoint: Path) -> None:
+    """Put the replay buffer saved with `checkpoint` back; say so loudly when there is none."""
+    path = runs.replay_buffer_path(checkpoint)
+    if path.is_file():
+        try:
+            model.load_replay_buffer(path)
+        except Exception as exc:
+            raise RunError(f"{path}: unreadable replay buffer ({type(exc).__name__}); move it "
+                           "away to resume with an empty one") from None
+        return
+    print(f"note: {checkpoint.name} has no replay buffer beside it (only the newest checkpoint "
+          "keeps one); SAC/TD3 resumes learning from an empty buffer", file=sys.stderr)
 
 
 def _legacy_sessions(meta: dict[str, Any]) -> list[dict[str, Any]]:
@@ -546,8 +620,6 @@ def resume_run(run: Path, *, steps: int | None = None, progress: bool = True,
     A finished run is only extended when `steps` (a new total beyond what it has) is given;
     its model.zip is then replaced at the end, and its last checkpoint keeps the old model.
     """
-    from stable_baselines3 import PPO
-
     run = Path(run)
     argv = list(sys.argv if argv is None else argv)
     runs.require_run(run)
@@ -585,14 +657,21 @@ def resume_run(run: Path, *, steps: int | None = None, progress: bool = True,
             print(f"note: removed {len(removed)} half-written file(s) of a killed process",
                   file=sys.stderr)
         state = runs.read_state(start_file)
+        saved_norm = normalize.read_member(start_file)
+        if cfg.normalized and saved_norm is None:
+            raise RunError(f"{start_file}: holds no VecNormalize statistics, but "
+                           f"{run / runs.CONFIG} normalises; cannot resume it")
         make_folder(run / runs.MONITOR)
         venv = make_vec_env(cfg, None, run / runs.MONITOR)
         try:
-            model = PPO.load(start_file, env=venv, device="cpu")
+            venv = normalized_env(cfg, venv, saved_norm)
+            model = model_class(cfg.algo).load(start_file, env=venv, device="cpu")
         except Exception as exc:
             venv.close()
             raise RunError(f"{start_file}: cannot be loaded with this config "
                            f"({type(exc).__name__}: {str(exc)[:160]})") from None
+        if cfg.algo in OFF_POLICY:
+            _restore_buffer(model, start_file)
         _stop_early(stop)
         if total != planned:
             cfg = cfg.with_overrides({"train.timesteps": total}, source="--steps")
@@ -612,7 +691,7 @@ def resume_run(run: Path, *, steps: int | None = None, progress: bool = True,
         model.tensorboard_log = str(run / runs.TB)  # the folder may have moved
         # PPO.load re-seeds every generator with the run's seed and queues that seed for the
         # envs' next reset; the saved states replace all of it.
-        venv._reset_seeds()
+        _inner(venv)._reset_seeds()
         if state:
             for note in restore_rng(venv, state):
                 print(f"note: {note}", file=sys.stderr)
