@@ -27,6 +27,9 @@ EXAMPLE = """a sweep file (see jsbsim_mxs/sweeps/ for more):
   [search.space]
   "ppo.learning_rate" = [1e-4, 3e-4]               # a list: grid values or a random choice
   # "ppo.ent_coef" = { uniform = [0.0, 0.01] }     # ranges: uniform, loguniform, randint
+  # "ppo.target_kl" = [0.01, 0.03]                 # any SB3 keyword of the trainer, policy
+  # "normalize.obs" = [false, true]                # VecNormalize; "train.n_envs" = [1, 2]
+  # "train.algo" = ["PPO", "SAC"]                  # with no [ppo]/[sac] keys searched
 
   # [resources]
   # cpus_per_trial = 1

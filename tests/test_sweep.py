@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import json
 import os
 import signal
@@ -31,6 +33,8 @@ seeds = [0, 1]
 "train.eval_every" = {every}
 "ppo.n_steps" = 256
 "ppo.batch_size" = 64
+"ppo.n_epochs" = 2
+"train.eval_during_episodes" = 1
 
 [search]
 method = "grid"
@@ -79,6 +83,14 @@ BAD = {
     "grace beyond budget": ('presets = ["E"]\n[early_stopping]\ngrace_steps = 600_000\n'
                             '[search.space]\n"ppo.n_epochs" = [5, 10]\n', "grace_steps"),
     "invalid toml": ('presets = ["E"\n', "invalid TOML"),
+    "unknown SB3 keyword": ('presets = ["E"]\n[search.space]\n"ppo.target_kll" = [0.01]\n',
+                            "unknown key ppo.target_kll (not a keyword of PPO)"),
+    "other trainer's key": ('presets = ["E"]\n[search.space]\n"sac.tau" = [0.01, 0.02]\n',
+                            "[sac] holds SAC settings but train.algo is 'PPO'"),
+    "unknown trainer": ('presets = ["E"]\n[search.space]\n"train.algo" = ["PPO", "DQN"]\n',
+                        "train.algo must be one of 'PPO', 'SAC', 'TD3', got 'DQN'"),
+    "bad normalize value": ('presets = ["E"]\n[search.space]\n"normalize.obs" = [true, 1]\n',
+                            "normalize.obs must be true or false, got 1"),
     "missing config file": ('configs = ["nowhere.toml"]\n', "cannot read file"),
 }
 
@@ -133,30 +145,99 @@ def test_grid_and_random_trials_are_stable(tmp_path: Path) -> None:
         assert t.config.ppo["learning_rate"] == t.values["ppo.learning_rate"]
 
 
+def test_trainer_normalisation_and_envs_are_searchable(tmp_path: Path) -> None:
+    sweep = load_sweep(_write(tmp_path, 'presets = ["E"]\n[set]\n"ppo.target_kl" = 0.03\n'
+                                        '"policy.log_std_init" = -1.0\n[search.space]\n'
+                                        '"ppo.use_sde" = [false, true]\n'
+                                        '"normalize.obs" = [false, true]\n'
+                                        '"train.n_envs" = [1, 2]\n'))
+    trials = sweep.trials()
+    assert len({t.config_id for t in trials}) == 8
+    for t in trials:
+        assert t.config.ppo["target_kl"] == 0.03 and t.config.policy["log_std_init"] == -1.0
+        assert t.config.ppo["use_sde"] == t.values["ppo.use_sde"]
+        assert t.config.normalized == t.values["normalize.obs"]
+        assert t.config.train["n_envs"] == t.values["train.n_envs"]
+    algos = load_sweep(_write(tmp_path, 'presets = ["E"]\n[search.space]\n'
+                                        '"train.algo" = ["PPO", "SAC", "TD3"]\n', "algo.toml"))
+    assert [t.config.algo for t in algos.trials()] == ["PPO", "SAC", "TD3"]
+
+
 def _mtimes(folder: Path) -> dict[str, float]:
     return {p.name: (p / "model.zip").stat().st_mtime for p in (folder / "trials").iterdir()}
 
 
+STEPS = 4096  # a few thousand: long enough that Ctrl-C lands while the first trials train
+
+
 @pytest.fixture(scope="module")
-def swept(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+def ray_here():
+    """One local Ray for the module's sweeps (each `run_sweep` joins a running Ray rather than
+    starting its own): Ray's start-up is most of a tiny sweep's cost."""
     if not HAVE_RAY:
         pytest.skip("ray[tune] is not installed")
+    import ray
+
+    sweep_run.start_ray(cpus=2)
+    yield
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def swept(ray_here: None, tmp_path_factory: pytest.TempPathFactory
+          ) -> tuple[Path, Path, dict[str, str]]:
+    """The sweep of two configurations x two seeds, on 2 CPUs: Ctrl-C once two trials train,
+    then the same command again, which resumes those and starts the other two. Returns the
+    sweep file, its folder and each trial's state after the Ctrl-C."""
     tmp = tmp_path_factory.mktemp("sweep")
-    path = _write(tmp, TINY.format(steps=1024, every=512))
+    path = _write(tmp, TINY.format(steps=STEPS, every=1024))
     out = tmp / "out"
+
+    def ctrl_c_once_two_trials_train() -> None:
+        deadline = time.monotonic() + 900  # a loaded machine starts workers slowly
+        while time.monotonic() < deadline:
+            running = [m for m in (out / "trials").glob("*/metadata.json")
+                       if '"running"' in m.read_text()]
+            if len(running) == 2:
+                break
+            time.sleep(0.1)
+        os.kill(os.getpid(), signal.SIGINT)  # as Ctrl-C in the terminal: the driver only
+
+    threading.Thread(target=ctrl_c_once_two_trials_train, daemon=True).start()
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert main(["sweep", str(path), "--out", str(out), "--cpus", "2"]) == 130
+    assert "run the same command again" in err.getvalue()
+    states = {t.name: trial_state(t) for t in (out / "trials").iterdir()}
     assert main(["sweep", str(path), "--out", str(out), "--cpus", "2"]) == 0
-    return path, out
+    return path, out, states
 
 
 @needs_ray
-def test_sweep_writes_run_folders_and_results(swept: tuple[Path, Path]) -> None:
-    _, out = swept
+def test_ctrl_c_checkpoints_the_running_trials(swept: tuple[Path, Path, dict[str, str]]
+                                               ) -> None:
+    _, out, states = swept
+    assert len(states) == 2 and FINISHED not in states.values(), states  # two never started
+    for name, state in states.items():
+        # stopped by the sweep, not killed: the metadata says so, and the resume used it
+        meta = json.loads((out / "trials" / name / "metadata.json").read_text())
+        assert state in (INTERRUPTED, UNEVALUATED), (name, state)
+        if state == INTERRUPTED:
+            sessions = meta["sessions"]
+            assert sessions[0]["status"] == "interrupted", meta
+            assert any("ckpt_" in (s.get("resumed_from") or "") for s in sessions[1:]), meta
+
+
+@needs_ray
+def test_sweep_writes_run_folders_and_results(swept: tuple[Path, Path, dict[str, str]]
+                                              ) -> None:
+    _, out, _ = swept
     trials = sorted((out / "trials").iterdir())
     assert len(trials) == 4
     for t in trials:
         assert trial_state(t) == FINISHED
         meta = json.loads((t / "metadata.json").read_text())
-        assert meta["timesteps_done"] == 1024
+        assert meta["timesteps_done"] == STEPS
     rows = list(csv.DictReader((out / "trials.csv").open()))
     assert len(rows) == 4
     assert sorted({r["ppo.learning_rate"] for r in rows}) == ["0.0003", "0.001"]
@@ -172,8 +253,8 @@ def test_sweep_writes_run_folders_and_results(swept: tuple[Path, Path]) -> None:
 
 @needs_ray
 def test_rerun_keeps_finished_trials_and_report_is_regenerable(
-        swept: tuple[Path, Path], capsys: pytest.CaptureFixture) -> None:
-    path, out = swept
+        swept: tuple[Path, Path, dict[str, str]], capsys: pytest.CaptureFixture) -> None:
+    path, out, _ = swept
     before = _mtimes(out)
     files = {n: (out / n).read_bytes() for n in ("trials.csv", "summary.md",
                                                  "figures/learning_curves.png",
@@ -184,43 +265,6 @@ def test_rerun_keeps_finished_trials_and_report_is_regenerable(
     assert _mtimes(out) == before
     assert main(["sweep", str(path), "--out", str(out), "--report"]) == 0
     assert {n: (out / n).read_bytes() for n in files} == files
-
-
-@needs_ray
-def test_ctrl_c_checkpoints_every_trial_and_the_same_command_resumes(
-        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    path = _write(tmp_path, TINY.format(steps=4096, every=1024).replace(", 1e-3]", "]"))
-    out = tmp_path / "out"
-
-    def ctrl_c_once_two_trials_train() -> None:
-        deadline = time.monotonic() + 900  # a loaded machine starts workers slowly
-        while time.monotonic() < deadline:
-            running = [m for m in (out / "trials").glob("*/metadata.json")
-                       if '"running"' in m.read_text()]
-            if len(running) == 2:
-                break
-            time.sleep(0.2)
-        os.kill(os.getpid(), signal.SIGINT)  # as Ctrl-C in the terminal: the driver only
-
-    threading.Thread(target=ctrl_c_once_two_trials_train, daemon=True).start()
-    assert main(["sweep", str(path), "--out", str(out), "--cpus", "2"]) == 130
-    assert "run the same command again" in capsys.readouterr().err
-    states = {t.name: trial_state(t) for t in (out / "trials").iterdir()}
-    assert len(states) == 2 and FINISHED not in states.values(), states
-    for name, state in states.items():  # stopped by the sweep, not killed: metadata says so
-        meta = json.loads((out / "trials" / name / "metadata.json").read_text())
-        assert (state, meta["status"]) in ((INTERRUPTED, "interrupted"),
-                                           (UNEVALUATED, "finished")), (name, state, meta)
-
-    assert main(["sweep", str(path), "--out", str(out), "--cpus", "2"]) == 0
-    for t in (out / "trials").iterdir():
-        assert trial_state(t) == FINISHED
-        meta = json.loads((t / "metadata.json").read_text())
-        assert meta["timesteps_done"] >= 4096
-        if states[t.name] == INTERRUPTED:
-            resumed = [s.get("resumed_from") or "" for s in meta.get("sessions", [meta])]
-            assert any("ckpt_" in r for r in resumed), meta
-    assert len(list(csv.DictReader((out / "trials.csv").open()))) == 2
 
 
 def test_shipped_recipe_sweeps_keep_the_task_and_the_budget() -> None:

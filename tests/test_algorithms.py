@@ -1,0 +1,250 @@
+"""Trainer choices: PPO, SAC and TD3 with SB3's keywords checked against SB3's signatures, and
+VecNormalize saved with the model and used, frozen, wherever the policy flies. The trainings are
+a few hundred steps (SAC, TD3) and a couple of PPO rollouts."""
+
+from __future__ import annotations
+
+import inspect
+import pickle
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jsbsim_mxs import algorithms, runs
+from jsbsim_mxs.cli import main
+from jsbsim_mxs.config import PUBLISHED_PRESETS, ConfigError, load_config, load_preset
+from jsbsim_mxs.normalize import VECNORMALIZE, NormalizedModel, read_member
+
+CLIMB = '[env]\nmanoeuvre = "climb"\n'
+
+
+def _write(tmp_path: Path, text: str, name: str = "run.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+# --- the config ---------------------------------------------------------------------------
+@pytest.mark.parametrize("name", PUBLISHED_PRESETS)
+def test_published_presets_are_ppo_and_write_what_they_always_did(name: str) -> None:
+    cfg = load_preset(name)
+    text = cfg.to_toml()
+    assert cfg.algo == "PPO" and not cfg.normalized
+    assert "algo =" not in text and "[normalize]" not in text and "[sac]" not in text
+    ppo = text.split("[ppo]\n")[1].split("\n\n")[0].splitlines()
+    assert [line.split(" = ")[0] for line in ppo] == [
+        "learning_rate", "n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda",
+        "clip_range", "ent_coef", "vf_coef", "max_grad_norm"]
+
+
+def test_keywords_once_refused_reach_sb3(tmp_path: Path) -> None:
+    path = _write(tmp_path, CLIMB + "[ppo]\ntarget_kl = 0.02\nuse_sde = true\n"
+                                    "[policy]\nlog_std_init = -1\n")
+    cfg = load_config(path)
+    kwargs = cfg.algo_kwargs()
+    assert kwargs["target_kl"] == 0.02 and kwargs["use_sde"] is True
+    assert kwargs["policy_kwargs"]["log_std_init"] == -1.0
+    assert load_config(_write(tmp_path, cfg.to_toml(), "again.toml")) == cfg
+    model = algorithms.build_model("PPO", cfg.make_env(), kwargs, seed=0,
+                                   tensorboard_log=str(tmp_path))
+    assert model.target_kl == 0.02 and model.use_sde
+    assert float(model.policy.log_std.detach().mean()) == -1.0
+
+
+BAD = [
+    ("[ppo]\ntarget_kll = 0.1\n", "unknown key ppo.target_kll (not a keyword of PPO); valid "
+                                  "keys: learning_rate, n_steps"),
+    ("[ppo]\ntarget_kl = 'x'\n", "ppo.target_kl must be a number, got 'x'"),
+    ("[ppo]\nseed = 1\n", "ppo.seed is set by train.seed"),
+    ("[ppo]\nrollout_buffer_class = 'x'\n", "ppo.rollout_buffer_class takes a Python object"),
+    ("[policy]\northo_init = 1\n", "policy.ortho_init must be true or false, got 1"),
+    ("[policy]\nnet_arch = [64]\n", "policy.net_arch is set by policy.depth and policy.width"),
+    ("[policy]\nlog_std = 1.0\n", "unknown key policy.log_std (not a keyword of PPO's policy)"),
+    ("[sac]\ntau = 0.01\n", "[sac] holds SAC settings but train.algo is 'PPO'"),
+    ("[train]\nalgo = 'DQN'\n", "train.algo must be one of 'PPO', 'SAC', 'TD3'"),
+    ("[train]\nalgo = 'TD3'\n[td3]\naction_noise = -1\n", "td3.action_noise must be a number >= 0"),
+    ("[train]\nalgo = 'SAC'\n[sac]\ntrain_freq = [1, 2]\n",
+     "sac.train_freq must be an integer or a list [an integer, a string]"),
+    ("[train]\nalgo = 'TD3'\n[policy]\nlog_std_init = -2.0\n",
+     "unknown key policy.log_std_init (not a keyword of TD3's policy)"),
+    ("[normalize]\nobs = 1\n", "normalize.obs must be true or false"),
+    ("[normalize]\nclip = 3\n", "unknown key normalize.clip"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), BAD)
+def test_bad_trainer_settings_are_one_line_errors(tmp_path: Path, text: str, message: str
+                                                  ) -> None:
+    path = _write(tmp_path, CLIMB + text, "bad.toml")
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert str(info.value).startswith(f"{path}: ") and message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_cli_refuses_an_unknown_keyword_and_writes_nothing(tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "out"
+    assert main(["train", "--preset", "E", "--set", "ppo.target_kll=0.1", "--out", str(out),
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown key ppo.target_kll" in err and err.count("\n") == 1
+    assert "Traceback" not in err and not out.exists()
+
+
+@pytest.mark.parametrize("algo", ["SAC", "TD3"])
+def test_off_policy_tables_hold_sb3_defaults_and_round_trip(tmp_path: Path, algo: str) -> None:
+    table = algo.lower()
+    cfg = load_config(_write(tmp_path, CLIMB + f"[train]\nalgo = '{algo}'\n[{table}]\n"
+                                               "learning_starts = 10\n"))
+    params = inspect.signature(algorithms.model_class(algo)).parameters
+    assert cfg.algo_table["learning_starts"] == 10
+    for key, value in cfg.algo_table.items():
+        if key != "learning_starts":
+            assert value == params[key].default, key
+    text = cfg.to_toml()
+    assert f"[{table}]" in text and "[ppo]" not in text and f'algo = "{algo}"' in text
+    assert load_config(_write(tmp_path, text, "again.toml")) == cfg
+    # Back to PPO: no SAC/TD3 leftovers, the PPO defaults again.
+    back = cfg.with_overrides({"train.algo": "PPO"})
+    assert back == load_config(_write(tmp_path, CLIMB, "ppo.toml"))
+
+
+# --- training, evaluation, robustness, export, resume -------------------------------------
+def _train(out: Path, *args: str) -> Path:
+    assert main(["train", "--preset", "E", "--seed", "3", "--out", str(out), "--no-progress",
+                 "--set", "train.eval_during_episodes=1", *args]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def sac_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _train(tmp_path_factory.mktemp("sac") / "run", "--steps", "300",
+                  "--checkpoint-every", "100", "--eval-every", "150",
+                  "--set", "train.algo=SAC", "--set", "sac.learning_starts=50",
+                  "--set", "sac.buffer_size=2000", "--set", "sac.batch_size=64",
+                  "--set", "normalize.obs=true", "--set", "normalize.reward=true")
+
+
+def _vecnormalize(data: bytes):
+    return pickle.loads(data)
+
+
+def test_sac_run_saves_statistics_and_the_newest_replay_buffer(sac_run: Path) -> None:
+    beside = (sac_run / VECNORMALIZE).read_bytes()
+    assert read_member(sac_run / "model.zip") == beside
+    assert read_member(sac_run / "best_model.zip") is not None
+    ckpts = sorted(p.name for p in (sac_run / "checkpoints").iterdir())
+    assert ckpts == ["ckpt_100_steps.zip", "ckpt_200_steps.zip", "ckpt_300_steps.zip",
+                     "ckpt_300_steps_replay_buffer.pkl"]
+    for name in ckpts[:3]:
+        assert read_member(sac_run / "checkpoints" / name) is not None
+    vn = _vecnormalize(beside)
+    assert vn.norm_obs and vn.norm_reward and vn.obs_rms.count > 300  # learnt while training
+    assert "algo = \"SAC\"" in (sac_run / "config.toml").read_text()
+
+
+def test_every_flight_sees_the_frozen_statistics(sac_run: Path) -> None:
+    from jsbsim_mxs.episodes import evaluate_policy, headline
+    from jsbsim_mxs.lockstep import DeterministicPolicy
+
+    model = runs.load_model(sac_run)
+    assert isinstance(model, NormalizedModel)
+    vn = _vecnormalize((sac_run / VECNORMALIZE).read_bytes())
+    np.testing.assert_array_equal(model.obs_normalizer.mean, vn.obs_rms.mean)
+    env = runs.load_config(sac_run).make_env()
+    obs = np.stack([env.reset(seed=s)[0] for s in range(8)])
+    normed, _ = model.predict(obs, deterministic=True)
+    raw, _ = model.model.predict(obs, deterministic=True)
+    assert np.abs(normed - raw).max() > 1e-3  # normalisation changes what it does
+    expected, _ = model.model.predict(vn.normalize_obs(obs), deterministic=True)
+    np.testing.assert_array_equal(normed, expected)
+    # robustness' batch-invariant policy: SAC's squashed mean, on normalised observations
+    np.testing.assert_allclose(DeterministicPolicy(model).actions(obs), normed, atol=1e-5)
+    # the evaluation during training flew the model as it was saved
+    last = runs.read_evaluations(sac_run)[-1]
+    assert int(last["timesteps"]) == 300
+    again = headline(evaluate_policy(model, env, episodes=1, seed=0))
+    assert again["terminal_reward_mean"] == float(last["terminal_reward_mean"])
+
+
+def test_sac_export_folds_in_the_statistics(sac_run: Path, tmp_path: Path) -> None:
+    from jsbsim_mxs.policy import load_policy
+
+    out = tmp_path / "export"
+    assert main(["export", str(sac_run), "--out", str(out), "--format", "npz"]) == 0
+    model = runs.load_model(sac_run)
+    env = runs.load_config(sac_run).make_env()
+    obs = np.stack([env.reset(seed=s)[0] for s in range(8)])
+    np.testing.assert_allclose(load_policy(out).predict(obs)[0],
+                               model.predict(obs, deterministic=True)[0], atol=1e-5)
+
+
+def test_resume_restores_the_replay_buffer_and_the_statistics(
+        sac_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    run = tmp_path / "run"
+    shutil.copytree(sac_run, run)
+    before = _vecnormalize(read_member(run / "checkpoints" / "ckpt_300_steps.zip"))
+    capsys.readouterr()
+    assert main(["train", "--resume", str(run), "--steps", "400", "--no-progress",
+                 "--no-eval"]) == 0
+    assert "empty buffer" not in capsys.readouterr().err
+    names = sorted(p.name for p in (run / "checkpoints").iterdir())
+    assert "ckpt_400_steps_replay_buffer.pkl" in names
+    assert "ckpt_300_steps_replay_buffer.pkl" not in names  # only the newest is kept
+    with (run / "checkpoints" / "ckpt_400_steps_replay_buffer.pkl").open("rb") as fh:
+        buffer = pickle.load(fh)
+    assert buffer.pos == 400  # the 300 restored transitions and 100 new ones
+    after = _vecnormalize((run / VECNORMALIZE).read_bytes())
+    assert after.obs_rms.count >= before.obs_rms.count + 100  # continued, not restarted
+    # From a checkpoint without its buffer the resume says so.
+    (run / "checkpoints" / "ckpt_400_steps.zip").unlink()
+    (run / "checkpoints" / "ckpt_400_steps_replay_buffer.pkl").unlink()
+    meta = runs.read_metadata(run)
+    runs.write_metadata(run, {**meta, "status": "interrupted", "timesteps_done": 300})
+    assert main(["train", "--resume", str(run), "--steps", "400", "--no-progress",
+                 "--no-eval"]) == 0
+    assert "from an empty buffer" in capsys.readouterr().err
+
+
+def test_td3_trains_flies_and_exports(tmp_path: Path) -> None:
+    from jsbsim_mxs.lockstep import DeterministicPolicy
+    from jsbsim_mxs.policy import load_policy
+
+    run = _train(tmp_path / "td3", "--steps", "200", "--checkpoint-every", "200",
+                 "--eval-every", "0", "--set", "train.algo=TD3", "--set", "td3.learning_starts=50",
+                 "--set", "td3.buffer_size=1000", "--set", "td3.batch_size=64",
+                 "--set", "td3.action_noise=0.1")
+    model = runs.load_model(run)
+    assert type(model).__name__ == "TD3" and model.action_noise is not None
+    env = runs.load_config(run).make_env()
+    obs = np.stack([env.reset(seed=s)[0] for s in range(8)])
+    want = model.predict(obs, deterministic=True)[0]
+    np.testing.assert_allclose(DeterministicPolicy(model).actions(obs), want, atol=1e-5)
+    assert main(["export", str(run), "--out", str(tmp_path / "x"), "--format", "npz"]) == 0
+    np.testing.assert_allclose(load_policy(tmp_path / "x").predict(obs)[0], want, atol=1e-5)
+
+
+def test_ppo_with_normalisation_and_gsde_resumes_its_statistics(tmp_path: Path) -> None:
+    from jsbsim_mxs.lockstep import DeterministicPolicy
+
+    run = _train(tmp_path / "ppo", "--steps", "512", "--checkpoint-every", "256",
+                 "--eval-every", "256", "--set", "ppo.n_steps=256", "--set", "ppo.use_sde=true",
+                 "--set", "ppo.target_kl=0.05", "--set", "policy.log_std_init=-1.0",
+                 "--set", "normalize.obs=true", "--no-eval")
+    for name in ("model.zip", "best_model.zip", "checkpoints/ckpt_256_steps.zip",
+                 "checkpoints/ckpt_512_steps.zip"):
+        assert read_member(run / name) is not None, name
+    at_512 = _vecnormalize((run / VECNORMALIZE).read_bytes()).obs_rms.count
+    assert main(["train", "--resume", str(run), "--steps", "768", "--no-progress",
+                 "--no-eval"]) == 0
+    assert _vecnormalize((run / VECNORMALIZE).read_bytes()).obs_rms.count >= at_512 + 256
+    model = runs.load_model(run)
+    assert model.use_sde and model.target_kl == 0.05
+    obs = np.stack([runs.load_config(run).make_env().reset(seed=s)[0] for s in range(4)])
+    np.testing.assert_allclose(DeterministicPolicy(model).actions(obs),
+                               model.predict(obs, deterministic=True)[0], atol=1e-5)
+    best = runs.load_model(run, runs.BEST_MODEL)
+    assert isinstance(best, NormalizedModel)
