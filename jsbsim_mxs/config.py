@@ -172,7 +172,7 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         "vf_coef": (0.5, _NON_NEGATIVE),
         "max_grad_norm": (0.5, _POSITIVE),
     },
-    "sac": {},  # SAC's keywords: SB3's signature (see _algo_params)
+    "sac": {},  # SAC's keywords: SB3's signature (jsbsim_mxs.algorithms)
     "td3": {},
     "train": {
         "algo": ("PPO", _choice(*ALGORITHMS)),  # written only when not PPO
