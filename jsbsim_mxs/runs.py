@@ -338,18 +338,18 @@ def read_state(path: Path) -> dict[str, Any] | None:
         return None
 
 
-def _algo(run: Path) -> str:
+def _config_or_none(run: Path) -> RunConfig | None:
     try:
-        return load_config(run).algo
+        return load_config(run)
     except RunError:
-        return "PPO"  # no readable config: the one trainer older runs had
+        return None  # no readable config: a PPO model, as older runs had
 
 
 def load_model(run: Path, name: str = MODEL, **kwargs: Any) -> Any:
-    """A run's model (model.zip by default), of the run's algorithm, on the CPU. A run trained
-    with observation normalisation gives it back normalising, frozen
-    (`normalize.NormalizedModel`): with the statistics saved inside that zip, else (model.zip
-    of older layouts) vecnormalize.pkl beside it."""
+    """A run's model (model.zip by default), of the run's algorithm, on the CPU. A model saved
+    with observation normalisation comes back normalising, frozen (`normalize.NormalizedModel`):
+    with the statistics saved inside that zip, else, for model.zip of a run whose config
+    normalises, vecnormalize.pkl beside it."""
     from .algorithms import model_class
 
     path = run / name
@@ -360,22 +360,25 @@ def load_model(run: Path, name: str = MODEL, **kwargs: Any) -> Any:
     problem = model_problem(path)
     if problem:
         raise RunError(f"{path}: {problem}")
-    algo = _algo(run)
+    cfg = _config_or_none(run)
+    algo = cfg.algo if cfg is not None else "PPO"
     try:
         model = model_class(algo).load(path, device="cpu", **kwargs)
     except Exception as exc:  # SB3 raises anything from AssertionError to pickle errors
         first = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else ""
         raise RunError(f"{path}: not a loadable {algo} model ({type(exc).__name__}"
                        f"{': ' + first if first else ''})") from None
-    return normalize.frozen(model, load_vecnormalize(run, name))
+    beside = cfg is not None and cfg.normalized
+    return normalize.frozen(model, load_vecnormalize(run, name, beside=beside))
 
 
-def load_vecnormalize(run: Path, name: str = MODEL) -> Any:
-    """The VecNormalize saved with model `name` of `run` (not wrapping an env), or None."""
+def load_vecnormalize(run: Path, name: str = MODEL, *, beside: bool = True) -> Any:
+    """The VecNormalize saved with model `name` of `run` (not wrapping an env), or None: the
+    member inside the zip, else for model.zip (with `beside`) vecnormalize.pkl beside it."""
     path = run / name
     data = normalize.read_member(path)
     where = f"{path} ({VECNORMALIZE})"
-    if data is None and name == MODEL and (run / VECNORMALIZE).is_file():
+    if data is None and beside and name == MODEL and (run / VECNORMALIZE).is_file():
         where = str(run / VECNORMALIZE)
         try:
             data = (run / VECNORMALIZE).read_bytes()
