@@ -66,8 +66,10 @@ def _register() -> None:
     for name in PRESETS:
         env_id = preset_env_id(name)
         if env_id not in registry:
-            kwargs = load_preset(name).env_kwargs()
-            register(id=env_id, entry_point=entry, kwargs=kwargs,
+            cfg = load_preset(name)
+            kwargs = cfg.env_kwargs()
+            register(id=env_id, entry_point=entry if not cfg.env["six_dof"] else
+                     "jsbsim_mxs.env6:MXS6Env", kwargs=kwargs,
                      max_episode_steps=int(kwargs.get("max_steps", 1000)))
 
 

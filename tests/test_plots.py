@@ -36,6 +36,8 @@ def pull_up(n: int = 300, dt: float = 0.01) -> dict[str, np.ndarray]:
 def test_round_trip_is_exact_and_byte_stable(tmp_path: Path) -> None:
     data = pull_up()
     data["x"] = data["x"] + 1e-13 * np.pi  # digits that a short format would lose
+    for i, name in enumerate(("phi", "theta", "psi", "beta", "aileron", "rudder")):  # 6-DoF
+        data[name] = np.sin(np.linspace(0.0, 3.0, len(data["x"])) + i) / 3.0
     a, b = tmp_path / "sub" / "a.csv", tmp_path / "b.csv"
     trajectory.write_csv(a, data)
     trajectory.write_csv(b, data)
