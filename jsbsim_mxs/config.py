@@ -668,7 +668,8 @@ def describe_changes(base: RunConfig, new: RunConfig) -> str:
 
 def preset_env_id(name: str) -> str:
     """The Gymnasium id registered for preset `name`: its env settings as the id's kwargs."""
-    return f"jsbsim_mxs/Run{_preset_name(name)}-v0"
+    label = _preset_name(name)
+    return f"jsbsim_mxs/Run{label[:1].upper()}{label[1:]}-v0"  # RunA-v0, RunA-wind-v0, RunRoll-v0
 
 
 RL_ZOO3_FILE = Path(__file__).parent / "presets" / "rl_zoo3_ppo.yml"
