@@ -68,8 +68,8 @@ def _register() -> None:
         if env_id not in registry:
             cfg = load_preset(name)
             kwargs = cfg.env_kwargs()
-            register(id=env_id, entry_point=entry if not cfg.env["six_dof"] else
-                     "jsbsim_mxs.env6:MXS6Env", kwargs=kwargs,
+            # The preset's env (MXS-v0, or MXS6-v0 for six_dof) with its settings as kwargs.
+            register(id=env_id, entry_point=registry[cfg.env_id()].entry_point, kwargs=kwargs,
                      max_episode_steps=int(kwargs.get("max_steps", 1000)))
 
 

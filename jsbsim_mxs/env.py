@@ -126,6 +126,23 @@ def _real(name: str, value: Any) -> float:
     return v
 
 
+def real_action(action: Any, names: tuple[str, ...]) -> tuple[float, ...]:
+    """The action as floats, one per name; anything but that many real numbers is a ValueError
+    (non-finite values are the caller's to refuse)."""
+    n = len(names)
+    if type(action) is np.ndarray and action.shape == (n,) and action.dtype.kind in _REAL_KINDS:
+        return tuple(map(float, action.tolist()))  # what SB3 and Gymnasium pass
+    if isinstance(action, np.ndarray):
+        ok = action.shape == (n,) and action.dtype.kind in _REAL_KINDS
+    else:
+        ok = (isinstance(action, (list, tuple)) and len(action) == n
+              and all(isinstance(v, (int, float, np.integer, np.floating))
+                      and not isinstance(v, (bool, np.bool_)) for v in action))
+    if not ok:
+        raise ValueError(f"action must be {n} real numbers ({', '.join(names)}), got {action!r}")
+    return tuple(float(v) for v in action)
+
+
 class MXSEnv(gym.Env):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["ansi", "rgb_array"], "render_fps": 100}
     # What a subclass (the 6-DoF env) may extend: the keys a start state takes.
@@ -370,24 +387,10 @@ class MXSEnv(gym.Env):
         info["wind_spec"] = wind.to_spec()
         return self._obs.copy(), info
 
-    def _parse_action(self, action: Any) -> tuple[float, float]:
-        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind in _REAL_KINDS:
-            return float(action[0]), float(action[1])  # what SB3 and Gymnasium pass
-        if isinstance(action, np.ndarray):
-            ok = action.shape == (2,) and action.dtype.kind in _REAL_KINDS
-        else:
-            ok = (isinstance(action, (list, tuple)) and len(action) == 2
-                  and all(isinstance(v, (int, float, np.integer, np.floating))
-                          and not isinstance(v, (bool, np.bool_)) for v in action))
-        if not ok:
-            raise ValueError(f"action must be 2 real numbers (elevator rate, throttle), "
-                             f"got {action!r}")
-        return float(action[0]), float(action[1])
-
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._ended:
             raise RuntimeError("the episode has ended (or never started): call reset() first")
-        rate, throttle = self._parse_action(action)
+        rate, throttle = real_action(action, ("elevator rate", "throttle"))
         if not (math.isfinite(rate) and math.isfinite(throttle)):
             raise ValueError(f"action must be finite, got {action!r}")
         rate = min(max(rate, -MAX_RATE), MAX_RATE)

@@ -45,7 +45,6 @@ from . import physics
 from .env import (
     _HIGH,
     _HIGH_LIST,
-    _REAL_KINDS,
     _START_KEYS,
     MAX_AIRSPEED,
     MAX_ELEVATOR,
@@ -53,6 +52,7 @@ from .env import (
     STATE_NAMES,
     MXSEnv,
     _le,
+    real_action,
 )
 from .fits import load_fits
 from .manoeuvres import StepState
@@ -138,22 +138,11 @@ class MXS6Env(MXSEnv):
         return info
 
     # --- Gymnasium API -------------------------------------------------------------------------
-    def _parse_action4(self, action: Any) -> tuple[float, float, float, float]:
-        if isinstance(action, np.ndarray):
-            ok = action.shape == (4,) and action.dtype.kind in _REAL_KINDS
-        else:
-            ok = (isinstance(action, (list, tuple)) and len(action) == 4
-                  and all(isinstance(v, (int, float, np.integer, np.floating))
-                          and not isinstance(v, (bool, np.bool_)) for v in action))
-        if not ok:
-            raise ValueError(f"action must be 4 real numbers (elevator rate, throttle, aileron, "
-                             f"rudder), got {action!r}")
-        return float(action[0]), float(action[1]), float(action[2]), float(action[3])
-
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._ended:
             raise RuntimeError("the episode has ended (or never started): call reset() first")
-        rate, throttle, aileron, rudder = self._parse_action4(action)
+        rate, throttle, aileron, rudder = real_action(
+            action, ("elevator rate", "throttle", "aileron", "rudder"))
         if not all(map(math.isfinite, (rate, throttle, aileron, rudder))):
             raise ValueError(f"action must be finite, got {action!r}")
         rate = min(max(rate, -MAX_RATE), MAX_RATE)
