@@ -97,18 +97,19 @@ def main(argv: list[str] | None = None) -> int:
     for run in args.runs:
         if not (run / "model.zip").is_file():
             ap.error(f"{run}: not a finished run (no model.zip)")
-    args.figures.mkdir(parents=True, exist_ok=True)
-    table = render(args.name, [_load(r, args.sampled) for r in args.runs], args.figures,
-                   args.sampled)
-    print(table)
-    if args.results:
-        begin = f"<!-- seeds:{args.name} begin (tools/seed_table.py) -->"
-        end = f"<!-- seeds:{args.name} end -->"
+    begin = f"<!-- seeds:{args.name} begin (tools/seed_table.py) -->"
+    end = f"<!-- seeds:{args.name} end -->"
+    if args.results:  # checked before any flying or copying
         text = args.results.read_text()
         if begin not in text or end not in text:
             print(f"seed_table: {args.results}: add the markers {begin} and {end} first",
                   file=sys.stderr)
             return 2
+    args.figures.mkdir(parents=True, exist_ok=True)
+    table = render(args.name, [_load(r, args.sampled) for r in args.runs], args.figures,
+                   args.sampled)
+    print(table)
+    if args.results:
         head, _, rest = text.partition(begin)
         _, _, tail = rest.partition(end)
         args.results.write_text(f"{head}{begin}\n{table}{end}{tail}")
