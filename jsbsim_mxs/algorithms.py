@@ -37,6 +37,21 @@ _OWN_POLICY = {"observation_space": "the env", "action_space": "the env",
                "use_sde": "the trainer's table (e.g. ppo.use_sde)"}
 
 
+class LinearSchedule:
+    """A learning rate falling linearly from ``start`` to 0 over the run (``train.lr_schedule =
+    "linear"``). SB3 calls it with the fraction of the run still to go; a class, not a lambda,
+    so a saved model names it and loads back the same."""
+
+    def __init__(self, start: float) -> None:
+        self.start = start
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.start * progress_remaining
+
+    def __repr__(self) -> str:
+        return f"LinearSchedule({self.start!r})"
+
+
 class KeywordError(ValueError):
     """A keyword a config cannot pass to SB3; the message starts with the dotted key."""
 

@@ -16,7 +16,8 @@ written out with every SB3 default resolved. ``action_noise`` of SAC/TD3 is a nu
 Gaussian noise on the [-1, 1] action. ``[policy]`` has ``depth``, ``width`` and ``activation`` (the
 ``net_arch`` and ``activation_fn``) and takes any other keyword of the algorithm's policy class
 (``log_std_init``, ``ortho_init``, ...), checked the same way. Keywords that name Python objects
-(classes, schedules) and the ones the trainer sets itself (env, seed, device, ...) are refused.
+(classes, schedules) and the ones the trainer sets itself (env, seed, device, ...) are refused;
+``train.lr_schedule = "linear"`` makes the trainer's learning rate fall linearly to 0 over the run.
 
 ``[normalize]`` switches SB3's ``VecNormalize`` on: ``obs`` and/or ``reward`` (both off by default;
 the table is written only when one is on), ``clip_obs``, ``clip_reward``, ``epsilon``. The
@@ -59,6 +60,8 @@ from jsbsim_mxs.wind import WindRanges, parse_wind
 PUBLISHED_PRESETS = ("A", "B", "C", "D", "E", "F", "G")
 # Every TOML file in presets/ is a preset: the published runs and our own (e.g. A-wind).
 PRESETS = tuple(sorted(p.stem for p in (Path(__file__).parent / "presets").glob("*.toml")))
+# Published run -> the preset that learns it in most seeds (docs/RESULTS.md, "Recipes").
+RECIPES = {"E": "E-wind"}
 PUBLISHED_AIRSPEEDS = (15.0, 17.5, 20.0, 22.5, 25.0)  # m/s, the paper's trim points
 AIRSPEED_RANGE = (10.0, 25.0)  # m/s, where the trim solver works
 # The published manoeuvres' parameters (v0 is not settable: it stays the published 15 m/s). A
@@ -176,6 +179,9 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
     "td3": {},
     "train": {
         "algo": ("PPO", _choice(*ALGORITHMS)),  # written only when not PPO
+        # "linear": the learning rate falls from the trainer's learning_rate to 0 over the run
+        # (rl-zoo3's lin_ schedules); written only when not "constant"
+        "lr_schedule": ("constant", _choice("constant", "linear")),
         "timesteps": (500_000, _int(1)),
         "seed": (0, _int(0, 2**32 - 1)),  # numpy seeds are 0..2**32-1
         "n_envs": (1, _int(1)),
@@ -305,7 +311,12 @@ class RunConfig:
         critic = "vf" if self.algo == "PPO" else "qf"
         net_arch = {"pi": list(layers), critic: list(layers)}
         extra = {k: v for k, v in self.policy.items() if k not in _SCHEMA["policy"]}
-        return {**self.algo_table,
+        table = dict(self.algo_table)
+        if self.train["lr_schedule"] == "linear":
+            from .algorithms import LinearSchedule
+
+            table["learning_rate"] = LinearSchedule(float(table["learning_rate"]))
+        return {**table,
                 "policy_kwargs": {"net_arch": net_arch, "activation_fn": activation, **extra}}
 
     def ppo_kwargs(self) -> dict[str, Any]:
@@ -328,7 +339,8 @@ class RunConfig:
             if table == "env":
                 items: Any = _env_items(values)
             elif table == "train":
-                items = [(k, v) for k, v in values.items() if k != "algo" or v != "PPO"]
+                items = [(k, v) for k, v in values.items()
+                         if (k, v) not in (("algo", "PPO"), ("lr_schedule", "constant"))]
             else:
                 items = values.items()
             if table == "ppo":  # the published keys, then any others in name order

@@ -555,6 +555,7 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
     from .fits import load_fits
 
     seed = int(cfg.train["seed"])
+    created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -583,12 +584,33 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
             venv = normalized_env(cfg, make_vec_env(cfg, seed, out / runs.MONITOR))
             model = build_model(cfg.algo, venv, cfg.algo_kwargs(), seed=seed,
                                 tensorboard_log=str(out / runs.TB))
+        except Exception as exc:
+            # Nothing trained: leave the folder as it was (absent or empty), and say which
+            # setting the trainer refused (SB3 checks some values only in its constructor).
+            _undo_new_folder(out, created)
+            first = (str(exc).strip().splitlines() or [""])[0][:200]
+            raise RunError(f"{cfg.source}: {cfg.algo} refuses these settings "
+                           f"({type(exc).__name__}{': ' + first if first else ''}); nothing "
+                           "was written") from None
         except BaseException as exc:
             meta.update(status="failed", error=f"{type(exc).__name__}: {exc}"[:500])
             runs.write_metadata(out, meta)
             raise
         return _learn(out, cfg, meta, model, venv, start=0, total=total, progress=progress,
                       new=True, stop=stop)
+
+
+def _undo_new_folder(out: Path, created: bool) -> None:
+    """Remove what a new run wrote into `out` (it was absent or empty before)."""
+    import shutil
+
+    for entry in out.iterdir():
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            entry.unlink(missing_ok=True)
+    if created:
+        out.rmdir()
 
 
 def _restore_buffer(model: Any, checkpoint: Path) -> None:

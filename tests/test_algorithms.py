@@ -94,6 +94,21 @@ def test_cli_refuses_an_unknown_keyword_and_writes_nothing(tmp_path: Path,
     assert "Traceback" not in err and not out.exists()
 
 
+@pytest.mark.parametrize("existing", [False, True])
+def test_a_value_only_sb3_refuses_is_one_line_and_leaves_the_folder_as_it_was(
+        tmp_path: Path, capsys: pytest.CaptureFixture, existing: bool) -> None:
+    # The name is valid, so the config passes; SAC's constructor is what refuses the value.
+    out = tmp_path / "out"
+    if existing:
+        out.mkdir()
+    assert main(["train", "--preset", "E", "--set", "train.algo=SAC", "--set",
+                 "sac.ent_coef=plenty", "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "SAC refuses these settings" in err and "nothing was written" in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert out.exists() == existing and (not existing or not any(out.iterdir()))
+
+
 @pytest.mark.parametrize("algo", ["SAC", "TD3"])
 def test_off_policy_tables_hold_sb3_defaults_and_round_trip(tmp_path: Path, algo: str) -> None:
     table = algo.lower()
@@ -248,3 +263,26 @@ def test_ppo_with_normalisation_and_gsde_resumes_its_statistics(tmp_path: Path) 
                                model.predict(obs, deterministic=True)[0], atol=1e-5)
     best = runs.load_model(run, runs.BEST_MODEL)
     assert isinstance(best, NormalizedModel)
+
+
+def test_a_linear_learning_rate_falls_to_zero_and_survives_a_resume(tmp_path: Path) -> None:
+    def lr(run: Path, name: str = runs.MODEL) -> float:
+        return runs.load_model(run, name).policy.optimizer.param_groups[0]["lr"]
+
+    run = _train(tmp_path / "lin", "--steps", "768", "--checkpoint-every", "256",
+                 "--set", "ppo.n_steps=256", "--set", "train.lr_schedule=linear", "--no-eval")
+    cfg = runs.load_config(run)
+    assert 'lr_schedule = "linear"' in cfg.to_toml() and cfg.train["lr_schedule"] == "linear"
+    assert cfg.with_overrides({"train.lr_schedule": "constant"}).to_toml().count(
+        "lr_schedule") == 0
+    # SB3 sets the rate before each update from the fraction of the run still to go.
+    assert lr(run, "checkpoints/ckpt_256_steps.zip") == pytest.approx(3e-4 * 2 / 3)
+    assert lr(run) == 0.0
+    (run / "checkpoints" / "ckpt_768_steps.zip").unlink(missing_ok=True)
+    (run / "checkpoints" / "ckpt_512_steps.zip").unlink()
+    meta = runs.read_metadata(run)
+    runs.write_metadata(run, {**meta, "status": "interrupted"})
+    assert main(["train", "--resume", str(run), "--no-progress", "--no-eval"]) == 0
+    assert lr(run) == 0.0 and lr(run, "checkpoints/ckpt_512_steps.zip") == pytest.approx(1e-4)
+    with pytest.raises(ConfigError, match=r"train\.lr_schedule"):
+        load_config(_write(tmp_path, CLIMB + "[train]\nlr_schedule = 'cosine'\n"))

@@ -1,0 +1,109 @@
+"""Recipes: the presets that learn in most seeds keep the published rewards and at most twice the
+published budget, and tools/recipe_table.py judges every run in the published conditions."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from jsbsim_mxs import runs
+from jsbsim_mxs.cli import main
+from jsbsim_mxs.config import MANOEUVRE_KEYS, RECIPES, load_preset
+from jsbsim_mxs.episodes import evaluate_policy
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _tool():
+    spec = importlib.util.spec_from_file_location("recipe_table",
+                                                  ROOT / "tools" / "recipe_table.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    return tool
+
+
+@pytest.mark.parametrize(("published", "recipe"), sorted(RECIPES.items()))
+def test_a_recipe_keeps_the_task_and_at_most_twice_the_budget(published: str,
+                                                              recipe: str) -> None:
+    pub, rec = load_preset(published), load_preset(recipe)
+    # The reward is the task: the manoeuvres, their parameters and the observation stay.
+    for key in ("manoeuvre", "manoeuvres", "reduced_observation", "max_steps", *MANOEUVRE_KEYS):
+        assert rec.env.get(key) == pub.env.get(key), key
+    assert rec.train["timesteps"] <= 2 * pub.train["timesteps"]
+    assert rec.to_toml() != pub.to_toml()
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    root = tmp_path_factory.mktemp("recipes")
+    out = []
+    for preset in ("E", "E-wind"):
+        run = root / preset
+        assert main(["train", "--preset", preset, "--seed", "1", "--out", str(run),
+                     "--no-progress", "--set", "train.timesteps=4096", "--set",
+                     "train.eval_every=2048", "--set", "train.eval_during_episodes=1"]) == 0
+        out.append(run)
+    return out[0], out[1]
+
+
+def _flight(run: Path, **env: object) -> dict:
+    cfg = runs.load_config(run)
+    if env:
+        cfg = cfg.with_overrides({f"env.{k}": v for k, v in env.items()})
+    return evaluate_policy(runs.load_model(run), cfg.make_env(), episodes=1, seed=0)["climb"]
+
+
+def _terminal(run: Path, **env: object) -> float:
+    return _flight(run, **env)["terminal_reward_mean"]
+
+
+def test_the_table_flies_every_run_in_the_published_conditions(
+        two_runs: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    nominal, randomised = two_runs
+    results = tmp_path / "RESULTS.md"
+    results.write_text("# R\n<!-- recipe:E begin (tools/recipe_table.py) -->\nold\n"
+                       "<!-- recipe:E end -->\ntail\n")
+    before = {p: p.stat().st_mtime_ns for p in randomised.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    assert _tool().main(["--name", "E", "--published", str(nominal), "--recipe",
+                         str(randomised), "--figures", str(tmp_path / "fig"), "--results",
+                         str(results)]) == 0
+    md = capsys.readouterr().out
+    rows = {line.split(" | ")[1]: line for line in md.splitlines() if line.startswith("| climb")}
+    assert set(rows) == {"published", "recipe"}
+    # The randomised run is judged in still air from the published start, not in its own
+    # randomised wind; the nominal run exactly as `evaluate` flies it.
+    still = _flight(randomised, wind={}, wind_randomisation={}, airspeed_noise=0.0,
+                    alpha_noise=0.0)
+    own = _flight(randomised)
+    assert (still["steps_mean"], still["episode_reward_mean"]) != (
+        own["steps_mean"], own["episode_reward_mean"])
+    calm = still["terminal_reward_mean"]
+    assert f"| 1: {calm:.2f}" in rows["recipe"]
+    assert f"| 1: {_terminal(nominal):.2f}" in rows["published"]
+    assert "| 1 | 4,096 |" in rows["recipe"]
+    # Nothing was written into the runs; the curve figure has both evaluations.
+    assert {p: p.stat().st_mtime_ns for p in randomised.rglob("*") if p.is_file()} == before
+    assert (tmp_path / "fig" / "recipe_E.png").stat().st_size > 10_000
+    text = results.read_text()
+    assert "old" not in text and text.endswith("tail\n") and rows["recipe"] in text
+
+
+@pytest.mark.parametrize("case", ["markers", "not a run"])
+def test_bad_input_is_one_line_and_changes_nothing(case: str, two_runs: tuple[Path, Path],
+                                                   tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture) -> None:
+    nominal, randomised = two_runs
+    results = tmp_path / "RESULTS.md"
+    results.write_text("# R\n<!-- recipe:E begin (tools/recipe_table.py) -->\nold\n")
+    recipe = str(tmp_path / "nowhere") if case == "not a run" else str(randomised)
+    needle = "nowhere" if case == "not a run" else "recipe:E end"
+    with pytest.raises(SystemExit) as info:
+        _tool().main(["--name", "E", "--published", str(nominal), "--recipe", recipe,
+                      "--figures", str(tmp_path / "fig"), "--results", str(results)])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err, err
+    assert results.read_text().endswith("old\n") and not (tmp_path / "fig").exists()
