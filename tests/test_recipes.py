@@ -35,6 +35,20 @@ def test_a_recipe_keeps_the_task_and_at_most_twice_the_budget(published: str,
     assert rec.to_toml() != pub.to_toml()
 
 
+def test_the_recipe_sweeps_keep_the_task_and_at_most_twice_the_budget() -> None:
+    from jsbsim_mxs.sweep import load_sweep
+
+    files = sorted((ROOT / "jsbsim_mxs" / "sweeps" / "recipes").glob("*.toml"))
+    assert files
+    for f in files:
+        for trial in load_sweep(f).trials():
+            pub = load_preset(trial.base.label.split("-")[0])
+            for key in ("manoeuvre", "manoeuvres", "reduced_observation", "max_steps",
+                        *MANOEUVRE_KEYS):
+                assert trial.config.env.get(key) == pub.env.get(key), (f.name, key)
+            assert trial.config.train["timesteps"] <= 2 * pub.train["timesteps"], f.name
+
+
 @pytest.fixture(scope="module")
 def two_runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     root = tmp_path_factory.mktemp("recipes")
