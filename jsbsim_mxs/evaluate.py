@@ -161,12 +161,13 @@ def _load_exported(folder: Path, backend: str) -> Any:
 def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
                  airspeed_noise: float | None = None, alpha_noise: float | None = None,
                  gamma_noise: float | None = None, seed: int = 0, policy: Path | None = None,
-                 backend: str = "numpy") -> dict[str, Any]:
+                 backend: str = "numpy", best: bool = False) -> dict[str, Any]:
     """Fly `episodes` episodes per manoeuvre (seeds seed, seed + 1, ...); write the first
     episode's CSV and figures, and eval/summary.json with success rate, terminal reward and
     end reasons. Start noise given here replaces the run's own (validated as the config is).
     With `policy` (an exported folder) that controller flies instead of the SB3 model, into
-    eval_policy/, so the model's own eval/ stays beside it for comparison."""
+    eval_policy/, so the model's own eval/ stays beside it for comparison. With `best` the
+    run's best_model.zip (the best of the evaluations during training) flies, into eval_best/."""
     from . import trajectory
 
     run = Path(run)
@@ -181,8 +182,14 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
     cfg = _config(run, noise)
     if policy is not None and not deterministic:
         raise RunError(f"{policy}: an exported policy is deterministic; drop --stochastic")
-    out = _eval_folder(run, runs.EVAL if policy is None else "eval_policy")
-    model = runs.load_model(run) if policy is None else _load_exported(Path(policy), backend)
+    if policy is not None and best:
+        raise RunError(f"{policy}: --policy flies an exported controller, --best the run's "
+                       f"{runs.BEST_MODEL}; give one of them")
+    model_name = runs.BEST_MODEL if best else runs.MODEL
+    out = _eval_folder(run, "eval_policy" if policy is not None else
+                       "eval_best" if best else runs.EVAL)
+    model = (runs.load_model(run, model_name) if policy is None
+             else _load_exported(Path(policy), backend))
     env = _make_env(run, model, cfg)
     names = list(env.manoeuvre_names)
     csv_names = ["output.csv" if i == 0 else f"{m}_output.csv" for i, m in enumerate(names)]
@@ -192,7 +199,7 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
     _check_figures(out, plan)
 
     result: dict[str, Any] = {"deterministic": deterministic, "episodes": episodes, "seed": seed,
-                              "model": runs.MODEL if policy is None else None,
+                              "model": model_name if policy is None else None,
                               "start_noise": {k: cfg.env[k] for k in (
                                   "airspeed_noise", "alpha_noise", "gamma_noise")},
                               "manoeuvres": {}}

@@ -355,7 +355,9 @@ def load_model(run: Path, name: str = MODEL, **kwargs: Any) -> Any:
     path = run / name
     if not path.exists():
         hint = (f" (is the run finished? `jsbsim-mxs train --resume {run}` continues it)"
-                if name == MODEL else "")
+                if name == MODEL else
+                " (trained without evaluations during training: --no-eval or eval_every = 0)"
+                if name == BEST_MODEL else "")
         raise RunError(f"{path}: no trained model{hint}")
     problem = model_problem(path)
     if problem:

@@ -122,14 +122,15 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     result = evaluate_run(Path(args.run), episodes=args.episodes,
                           deterministic=not args.stochastic, seed=args.seed,
                           policy=Path(args.policy) if args.policy else None,
-                          backend=args.backend, **noise)
+                          backend=args.backend, best=args.best, **noise)
     for name, r in result["manoeuvres"].items():
         first = r["first_episode"]
         print(f"{name}: success {r['success_rate']:.2f}, terminal reward "
               f"{r['terminal_reward_mean']:.3f} ± {r['terminal_reward_std']:.3f} over "
               f"{args.episodes} episode(s); first episode ended by {first['end_reason']} after "
               f"{first['steps']} steps")
-    print(f"wrote {Path(args.run) / ('eval_policy' if args.policy else 'eval')}")
+    folder = "eval_policy" if args.policy else "eval_best" if args.best else "eval"
+    print(f"wrote {Path(args.run) / folder}")
     return 0
 
 
@@ -257,6 +258,9 @@ def add_training_commands(sub: Any) -> None:
                         "without torch; writes RUN/eval_policy/")
     e.add_argument("--backend", choices=["numpy", "onnxruntime", "c"], default="numpy",
                    help="runtime for --policy (default numpy)")
+    e.add_argument("--best", action="store_true",
+                   help="fly best_model.zip (the best of the evaluations during training) "
+                        "instead of the final model.zip; writes RUN/eval_best/")
     e.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("plot", help="redraw a run's figures from its eval CSVs",

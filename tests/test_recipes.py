@@ -62,15 +62,20 @@ def two_runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return out[0], out[1]
 
 
-def _flight(run: Path, **env: object) -> dict:
+def _flight(run: Path, model: str = runs.MODEL, **env: object) -> dict:
     cfg = runs.load_config(run)
     if env:
         cfg = cfg.with_overrides({f"env.{k}": v for k, v in env.items()})
-    return evaluate_policy(runs.load_model(run), cfg.make_env(), episodes=1, seed=0)["climb"]
+    return evaluate_policy(runs.load_model(run, model), cfg.make_env(), episodes=1,
+                           seed=0)["climb"]
 
 
 def _terminal(run: Path, **env: object) -> float:
     return _flight(run, **env)["terminal_reward_mean"]
+
+
+def _terminal_of(run: Path, model: str) -> float:
+    return _flight(run, model)["terminal_reward_mean"]
 
 
 def test_the_table_flies_every_run_in_the_published_conditions(
@@ -86,7 +91,7 @@ def test_the_table_flies_every_run_in_the_published_conditions(
                          str(results)]) == 0
     md = capsys.readouterr().out
     rows = {line.split(" | ")[1]: line for line in md.splitlines() if line.startswith("| climb")}
-    assert set(rows) == {"published", "recipe"}
+    assert set(rows) == {"published", "recipe", "recipe, best evaluated"}
     # The randomised run is judged in still air from the published start, not in its own
     # randomised wind; the nominal run exactly as `evaluate` flies it.
     still = _flight(randomised, wind={}, wind_randomisation={}, airspeed_noise=0.0,
@@ -96,6 +101,9 @@ def test_the_table_flies_every_run_in_the_published_conditions(
         own["steps_mean"], own["episode_reward_mean"])
     calm = still["terminal_reward_mean"]
     assert f"| 1: {calm:.2f}" in rows["recipe"]
+    best = _flight(randomised, runs.BEST_MODEL, wind={}, wind_randomisation={},
+                   airspeed_noise=0.0, alpha_noise=0.0)["terminal_reward_mean"]
+    assert f"| 1: {best:.2f}" in rows["recipe, best evaluated"]
     assert f"| 1: {_terminal(nominal):.2f}" in rows["published"]
     assert "| 1 | 4,096 |" in rows["recipe"]
     # Nothing was written into the runs; the curve figure has both evaluations.
@@ -121,3 +129,24 @@ def test_bad_input_is_one_line_and_changes_nothing(case: str, two_runs: tuple[Pa
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and needle in err, err
     assert results.read_text().endswith("old\n") and not (tmp_path / "fig").exists()
+
+
+def test_evaluate_best_flies_the_best_model_into_its_own_folder(
+        two_runs: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    import json
+    import shutil
+
+    run = tmp_path / "E"
+    shutil.copytree(two_runs[0], run)
+    final = (run / "eval" / "summary.json").read_bytes()
+    assert main(["evaluate", str(run), "--best"]) == 0
+    summary = json.loads((run / "eval_best" / "summary.json").read_text())
+    assert summary["model"] == runs.BEST_MODEL
+    assert summary["manoeuvres"]["climb"]["terminal_reward_mean"] == _terminal_of(
+        run, runs.BEST_MODEL)
+    assert (run / "eval" / "summary.json").read_bytes() == final  # the final's stays
+    (run / runs.BEST_MODEL).unlink()
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--best"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "best_model.zip" in err and "--no-eval" in err, err

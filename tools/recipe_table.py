@@ -10,7 +10,9 @@ metadata.json; the curves from the recipe runs' evaluations.csv (the evaluation 
 in the run's own conditions).
 
 Prints a markdown table (per manoeuvre and settings: seeds, steps, successes, terminal reward
-median, quartiles and best, wall time median, then each seed's terminal reward) and draws
+median, quartiles and best, wall time median, then each seed's terminal reward; the recipe twice
+when every recipe run has a best_model.zip: its final model.zip, and the model that did best in
+the evaluation during training, which for a run without start noise is this very flight) and draws
 docs/figures/recipe_NAME.png. With --results the table replaces the part of that file between
 `<!-- recipe:NAME begin (tools/recipe_table.py) -->` and `<!-- recipe:NAME end -->`. Usage:
 
@@ -47,11 +49,12 @@ def conditions(run: Path) -> dict[str, Any]:
     return {f"env.{k}": env.get(k, {} if k.startswith("wind") else None) for k in CONDITIONS}
 
 
-def fly(run: Path, conds: dict[str, Any]) -> dict[str, Any]:
-    """One run: its seed, steps, wall time and, per manoeuvre, success and terminal reward."""
+def fly(run: Path, conds: dict[str, Any], model: str = runs.MODEL) -> dict[str, Any]:
+    """One run's `model`: the run's seed, steps, wall time and, per manoeuvre, success and
+    terminal reward."""
     meta = runs.read_metadata(run)
     cfg = runs.load_config(run).with_overrides(conds, source="the published conditions")
-    result = evaluate_policy(runs.load_model(run), cfg.make_env(), episodes=1, seed=0)
+    result = evaluate_policy(runs.load_model(run, model), cfg.make_env(), episodes=1, seed=0)
     flights = {m: {"success": r["success_rate"] == 1.0, "terminal": r["terminal_reward_mean"],
                    "end": next(iter(r["end_reasons"]))}
                for m, r in result.items() if m != "all"}
@@ -167,6 +170,9 @@ def main(argv: list[str] | None = None) -> int:
         conds = conditions(a.published[0])
         groups = {"published": [fly(r, conds) for r in a.published],
                   "recipe": [fly(r, conds) for r in a.recipe]}
+        if all((r / runs.BEST_MODEL).is_file() for r in a.recipe):
+            groups["recipe, best evaluated"] = [fly(r, conds, runs.BEST_MODEL)
+                                                for r in a.recipe]
     except runs.RunError as exc:
         fail(str(exc))
     table = render(groups)
