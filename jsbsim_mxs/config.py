@@ -60,8 +60,10 @@ from jsbsim_mxs.wind import WindRanges, parse_wind
 PUBLISHED_PRESETS = ("A", "B", "C", "D", "E", "F", "G")
 # Every TOML file in presets/ is a preset: the published runs and our own (e.g. A-wind).
 PRESETS = tuple(sorted(p.stem for p in (Path(__file__).parent / "presets").glob("*.toml")))
-# Published run -> the preset that learns it in most seeds (docs/RESULTS.md, "Recipes").
-RECIPES = {"E": "E-wind"}
+# Published run -> (the preset that learns it in most seeds, the model file that is its
+# controller: model.zip, or best_model.zip for the best evaluation during training);
+# docs/RESULTS.md, "Recipes".
+RECIPES = {"A": ("A-recipe", "best_model.zip"), "E": ("E-wind", "model.zip")}
 PUBLISHED_AIRSPEEDS = (15.0, 17.5, 20.0, 22.5, 25.0)  # m/s, the paper's trim points
 AIRSPEED_RANGE = (10.0, 25.0)  # m/s, where the trim solver works
 # The published manoeuvres' parameters (v0 is not settable: it stays the published 15 m/s). A

@@ -129,13 +129,16 @@ def test_preset_file_writes_out_every_ppo_key_under_a_comment_header(name):
     text = preset_path(name).read_text(encoding="utf-8")
     assert text.startswith(f"# Run {name.split('-')[0]} ")
     keys = re.findall(r"^(\w+) =", text.split("[ppo]")[1].split("[")[0], flags=re.M)
-    assert keys == list(SB3_PPO_DEFAULTS)
+    # Every preset spells out the ten published keys; a recipe may add SB3 keywords after them.
+    extra = 0 if name in PUBLISHED_PRESETS else len(keys) - len(SB3_PPO_DEFAULTS)
+    assert keys[:len(keys) - extra] == list(SB3_PPO_DEFAULTS) and extra >= 0
 
 
 def test_preset_names_are_case_insensitive_and_checked():
     assert load_preset("e") == load_preset("E")
     assert preset_path("g").name == "G.toml"
-    with pytest.raises(ConfigError, match="A, A-wind, B, C, C-wind, D, E, E-wind, F, G, roll"):
+    with pytest.raises(ConfigError,
+                       match="A, A-recipe, A-wind, B, C, C-wind, D, E, E-wind, F, G, roll"):
         load_preset("Z")
 
 
@@ -174,6 +177,7 @@ def test_minimal_file_takes_defaults(tmp_path):
     assert cfg.description == ""
     assert cfg.train == {
         "algo": "PPO",
+        "lr_schedule": "constant",
         "timesteps": 500_000,
         "seed": 0,
         "n_envs": 1,

@@ -26,8 +26,11 @@ def _tool():
 
 @pytest.mark.parametrize(("published", "recipe"), sorted(RECIPES.items()))
 def test_a_recipe_keeps_the_task_and_at_most_twice_the_budget(published: str,
-                                                              recipe: str) -> None:
-    pub, rec = load_preset(published), load_preset(recipe)
+                                                              recipe: tuple[str, str]) -> None:
+    pub, rec = load_preset(published), load_preset(recipe[0])
+    assert recipe[1] in (runs.MODEL, runs.BEST_MODEL)
+    if recipe[1] == runs.BEST_MODEL:  # there must be evaluations to keep the best of
+        assert rec.train["eval_every"] > 0
     # The reward is the task: the manoeuvres, their parameters and the observation stay.
     for key in ("manoeuvre", "manoeuvres", "reduced_observation", "max_steps", *MANOEUVRE_KEYS):
         assert rec.env.get(key) == pub.env.get(key), key

@@ -117,6 +117,8 @@ def plot(name: str, recipe: list[dict[str, Any]], published_median: float | None
     if published_median is not None:
         ax_r.axhline(published_median, color="tab:red", ls="--", lw=1,
                      label="published median (final)")
+    if min(p["terminal_reward"] for c in curves.values() for p in c) < -100:
+        ax_r.set_yscale("symlog", linthresh=10)  # the -1000 of a broken limit beside 0..150
     ax_r.set_ylabel("terminal reward")
     ax_s.set_ylabel("success rate")
     ax_s.set_xlabel("training steps")
