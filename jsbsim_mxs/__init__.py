@@ -18,7 +18,9 @@ It also registers the four published manoeuvres and the 6-DoF `roll` with the ma
 
 __version__ = "0.1.0"
 
-from . import (
+import sys
+
+from .envs import (
     rewards,  # noqa: F401 - registers the published four
     rewards_lateral,  # noqa: F401 - registers roll (6-DoF)
 )
@@ -50,18 +52,18 @@ def _register() -> None:
         from gymnasium.envs.registration import register, registry
     except ImportError:  # the generator and reference model work without Gymnasium
         return
-    entry = "jsbsim_mxs.env:MXSEnv"
+    entry = "jsbsim_mxs.envs.env:MXSEnv"
     if "jsbsim_mxs/MXS-v0" not in registry:
         register(id="jsbsim_mxs/MXS-v0", entry_point=entry)
     if "jsbsim_mxs/MXS6-v0" not in registry:
-        register(id="jsbsim_mxs/MXS6-v0", entry_point="jsbsim_mxs.env6:MXS6Env",
+        register(id="jsbsim_mxs/MXS6-v0", entry_point="jsbsim_mxs.envs.env6:MXS6Env",
                  max_episode_steps=1000)
     for manoeuvre, label in MANOEUVRE_IDS.items():
         env_id = f"jsbsim_mxs/{label}-v0"
         if env_id not in registry:
             register(id=env_id, entry_point=entry, kwargs={"manoeuvre": manoeuvre},
                      max_episode_steps=1000)
-    from .config import PRESETS, load_preset, preset_env_id
+    from .training.config import PRESETS, load_preset, preset_env_id
 
     for name in PRESETS:
         env_id = preset_env_id(name)
@@ -74,3 +76,10 @@ def _register() -> None:
 
 
 _register()
+
+# SB3 model zips trained before the package was grouped by stage (a run with
+# train.lr_schedule = "linear") pickle the class `jsbsim_mxs.algorithms.LinearSchedule` by name;
+# this alias lets them unpickle. The module is loaded anyway (config needs it), without torch.
+from .training import algorithms as _algorithms  # noqa: E402
+
+sys.modules.setdefault("jsbsim_mxs.algorithms", _algorithms)

@@ -9,7 +9,7 @@ import math
 import sys
 from pathlib import Path
 
-from .fits import FitsError, load_fits
+from .aero.fits import FitsError, load_fits
 
 EPILOG = """examples:
   jsbsim-mxs generate --check          are the committed aircraft files up to date?
@@ -43,7 +43,7 @@ def _number(option: str, value: float, lo: float, hi: float, unit: str = "") -> 
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from . import xml
+    from .aero import xml
     from .files import make_folder, write_all
     from .paths import jsbsim_root
 
@@ -82,8 +82,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 
 def cmd_fit_lateral(args: argparse.Namespace) -> int:
-    from . import lateral_fit
-    from .fits import default_fits_path
+    from .aero import lateral_fit
+    from .aero.fits import default_fits_path
 
     data = Path(args.data) if args.data else lateral_fit.default_data_path()
     if not args.data and not data.is_file():
@@ -101,7 +101,7 @@ def cmd_fit_lateral(args: argparse.Namespace) -> int:
     print(json.dumps(report.as_dict(), indent=1) if args.json
           else lateral_fit.format_report(report))
     if args.out_figures:
-        from . import lateral_plots
+        from .plots import lateral_plots
 
         target = lateral_fit.target_coefficients(report.data, fits)
         for path in lateral_plots.draw_all(report.result.model, report.data, target,
@@ -129,8 +129,8 @@ def cmd_fit_lateral(args: argparse.Namespace) -> int:
 
 
 def cmd_trim(args: argparse.Namespace) -> int:
-    from .sim import Simulator
-    from .trim import find_trim
+    from .flight.sim import Simulator
+    from .flight.trim import find_trim
 
     fits = load_fits(args.fits)
     t = find_trim(Simulator(), args.airspeed)
@@ -160,8 +160,8 @@ def cmd_trim(args: argparse.Namespace) -> int:
 
 
 def _start_from(args: argparse.Namespace, fits):
-    from .sim import Simulator, Start
-    from .trim import find_trim
+    from .flight.sim import Simulator, Start
+    from .flight.trim import find_trim
 
     _number("--airspeed", args.airspeed, 10.0, 25.0, " m/s")
     for option in ("alpha", "pitch"):
@@ -186,8 +186,8 @@ def _start_from(args: argparse.Namespace, fits):
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from . import replay, trajectory
     from .files import check_output
+    from .flight import replay, trajectory
 
     out = check_output(args.out)
     if Path(args.controls).resolve() == out.resolve():
@@ -215,7 +215,7 @@ MAX_STATES = 10_000  # about 20 ms each: a few minutes at most
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    from . import fidelity
+    from .flight import fidelity
 
     if not 1 <= args.states <= MAX_STATES:
         raise UsageError(f"--states must be in 1..{MAX_STATES:,}, got {args.states}")
@@ -225,7 +225,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from . import bench
+    from .evaluation import bench
 
     result = bench.run(seconds=_number("--seconds", args.seconds, 0.1, 600.0, " s"))
     print(json.dumps(result, indent=None if args.json else 2))
@@ -233,7 +233,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from .export import export_run, parse_formats
+    from .deploy.export import export_run, parse_formats
 
     formats = parse_formats(args.format)  # checked before the (slow) model load
     out = Path(args.out)
@@ -356,7 +356,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .train_cli import add_training_commands
 
     add_training_commands(sub)
-    from .sweep_cli import add_sweep_command
+    from .tune.sweep_cli import add_sweep_command
 
     add_sweep_command(sub)
     return p
@@ -366,17 +366,17 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     # The command line as typed, for the run folder's record.
     args.argv = ["jsbsim-mxs", *argv] if argv is not None else list(sys.argv)
-    from .config import ConfigError
-    from .export import ExportError
+    from .deploy.export import ExportError
     from .files import OutputError
+    from .flight.replay import ReplayError
+    from .flight.sim import SimulationError
+    from .flight.trajectory import TrajectoryError
+    from .flight.trim import TrimError
     from .manoeuvres import ManoeuvreError
     from .policy import PolicyError
-    from .replay import ReplayError
-    from .runs import RunError
-    from .sim import SimulationError
-    from .sweep import SweepError
-    from .trajectory import TrajectoryError
-    from .trim import TrimError
+    from .training.config import ConfigError
+    from .training.runs import RunError
+    from .tune.sweep import SweepError
 
     expected: tuple[type[BaseException], ...] = (
         FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError,

@@ -29,7 +29,7 @@ and why, the reward's terms, and on the ending step whether the manoeuvre was do
 A manoeuvre is named to the environment, a config file or the CLI by its registered ``name``
 (after :func:`register_manoeuvre`, or through the ``jsbsim_mxs.manoeuvres`` entry-point group of
 an installed package), by import path ``"package.module:Class"``, or by file
-``"path/to/file.py:Class"``. The four published manoeuvres (``jsbsim_mxs.rewards``) are
+``"path/to/file.py:Class"``. The four published manoeuvres (``jsbsim_mxs.envs.rewards``) are
 registered through this same API.
 
 Parameters are checked when a manoeuvre is built (by the env, or when a config is loaded): an
@@ -560,7 +560,7 @@ def build_manoeuvres(specs: Iterable[str | type[Manoeuvre]], params: Mapping[str
 
 
 def _register_builtin(cls: M) -> M:
-    """For jsbsim_mxs.rewards: the published manoeuvres, known by name in every process."""
+    """For jsbsim_mxs.envs.rewards: the published manoeuvres, known by name in every process."""
     _add(_check_class(cls, cls.__qualname__).name, cls, portable=True, replace=False)
     return cls
 

@@ -41,8 +41,8 @@ def _parse_set(items: list[str]) -> dict[str, Any]:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from .config import describe_changes, load_config, load_preset, load_waypoints
-    from .train import resume_run, train
+    from .training.config import describe_changes, load_config, load_preset, load_waypoints
+    from .training.train import resume_run, train
 
     if args.resume:
         fixed = [opt for opt in (*OVERRIDES, "out", "waypoints")
@@ -76,8 +76,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def _evaluate_after(run: Path, args: argparse.Namespace) -> None:
-    from . import runs
-    from .evaluate import evaluate_run
+    from .evaluation.evaluate import evaluate_run
+    from .training import runs
 
     episodes = int(runs.load_config(run).train["eval_episodes"])
     if not args.no_eval and episodes > 0:
@@ -85,7 +85,7 @@ def _evaluate_after(run: Path, args: argparse.Namespace) -> None:
 
 
 def cmd_status(args: argparse.Namespace) -> int:
-    from . import runs
+    from .training import runs
 
     run = Path(args.run)
     runs.require_run(run)
@@ -111,7 +111,7 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from .evaluate import evaluate_run
+    from .evaluation.evaluate import evaluate_run
 
     noise = {"airspeed_noise": args.airspeed_noise, "alpha_noise": args.alpha_noise,
              "gamma_noise": args.gamma_noise}
@@ -134,7 +134,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from .evaluate import redraw
+    from .evaluation.evaluate import redraw
 
     for path in redraw(Path(args.run)):
         print(path)
@@ -142,7 +142,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_link(args: argparse.Namespace) -> int:
-    from .evaluate import link_run
+    from .evaluation.evaluate import link_run
 
     names = [s.strip() for s in args.sequence.split(",")]
     if not any(names):
@@ -155,7 +155,7 @@ def cmd_link(args: argparse.Namespace) -> int:
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
-    from . import robustness
+    from .evaluation import robustness
 
     def fail(message: str) -> int:
         print(f"jsbsim-mxs robustness: error: {message}", file=sys.stderr)
@@ -197,7 +197,7 @@ def add_training_commands(sub: Any) -> None:
                     "with evaluations during training, and an evaluation. The total is rounded "
                     "up to whole PPO rollouts. Ctrl-C saves a checkpoint; --resume continues.")
     src = t.add_mutually_exclusive_group()
-    from .config import PRESETS
+    from .training.config import PRESETS
 
     src.add_argument("--preset", choices=PRESETS, metavar="PRESET",
                      help="A descent, B descent+waypoints, C hover, D turnaround, E climb "

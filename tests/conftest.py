@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from jsbsim_mxs.fits import Fits, load_fits
-from jsbsim_mxs.sim import Simulator
+from jsbsim_mxs.aero.fits import Fits, load_fits
+from jsbsim_mxs.flight.sim import Simulator
 
 
 @pytest.fixture(scope="module")

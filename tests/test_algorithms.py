@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jsbsim_mxs import algorithms, runs
 from jsbsim_mxs.cli import main
-from jsbsim_mxs.config import PUBLISHED_PRESETS, ConfigError, load_config, load_preset
-from jsbsim_mxs.normalize import VECNORMALIZE, NormalizedModel, read_member
+from jsbsim_mxs.training import algorithms, runs
+from jsbsim_mxs.training.config import PUBLISHED_PRESETS, ConfigError, load_config, load_preset
+from jsbsim_mxs.training.normalize import VECNORMALIZE, NormalizedModel, read_member
 
 CLIMB = '[env]\nmanoeuvre = "climb"\n'
 
@@ -162,8 +162,8 @@ def test_sac_run_saves_statistics_and_the_newest_replay_buffer(sac_run: Path) ->
 
 
 def test_every_flight_sees_the_frozen_statistics(sac_run: Path) -> None:
-    from jsbsim_mxs.episodes import evaluate_policy, headline
-    from jsbsim_mxs.lockstep import DeterministicPolicy
+    from jsbsim_mxs.envs.episodes import evaluate_policy, headline
+    from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
 
     model = runs.load_model(sac_run)
     assert isinstance(model, NormalizedModel)
@@ -225,7 +225,7 @@ def test_resume_restores_the_replay_buffer_and_the_statistics(
 
 
 def test_td3_trains_flies_and_exports(tmp_path: Path) -> None:
-    from jsbsim_mxs.lockstep import DeterministicPolicy
+    from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
     from jsbsim_mxs.policy import load_policy
 
     run = _train(tmp_path / "td3", "--steps", "200", "--checkpoint-every", "200",
@@ -243,7 +243,7 @@ def test_td3_trains_flies_and_exports(tmp_path: Path) -> None:
 
 
 def test_ppo_with_normalisation_and_gsde_resumes_its_statistics(tmp_path: Path) -> None:
-    from jsbsim_mxs.lockstep import DeterministicPolicy
+    from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
 
     run = _train(tmp_path / "ppo", "--steps", "512", "--checkpoint-every", "256",
                  "--eval-every", "256", "--set", "ppo.n_steps=256", "--set", "ppo.use_sde=true",

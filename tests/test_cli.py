@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jsbsim_mxs import trajectory
+from jsbsim_mxs.aero.fits import load_fits
 from jsbsim_mxs.cli import main
-from jsbsim_mxs.fits import load_fits
+from jsbsim_mxs.flight import trajectory
 from jsbsim_mxs.paths import jsbsim_root
 
 REPO = jsbsim_root()
@@ -53,8 +53,8 @@ def test_replay_from_true_trim_holds_level_flight(tmp_path: Path) -> None:
     src = _controls(tmp_path / "c.csv", [(0.0, 0.0)] * 5, extra=False)
     out = tmp_path / "s.csv"
     # Controls are replaced below by the trim's own, so the flight must stay level.
-    from jsbsim_mxs.sim import Simulator
-    from jsbsim_mxs.trim import find_trim
+    from jsbsim_mxs.flight.sim import Simulator
+    from jsbsim_mxs.flight.trim import find_trim
 
     t = find_trim(Simulator(), 17.5)
     src = _controls(tmp_path / "c.csv", [(t.elevator, t.throttle)] * 200, extra=False)
@@ -140,8 +140,8 @@ def test_stock_jsbsim_runs_the_scenarios(tmp_path: Path, name: str) -> None:
     assert len(data) >= int(end * 100) and np.isfinite(data).all()
     if name == "mxs2_level":
         # Stock JSBSim with the script's settings flies exactly what the Python wrapper flies.
-        from jsbsim_mxs import fidelity
-        from jsbsim_mxs.sim import Simulator
+        from jsbsim_mxs.flight import fidelity
+        from jsbsim_mxs.flight.sim import Simulator
 
         fits = load_fits()
         trim = fits.published_trim(15.0)

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from jsbsim_mxs import config
-from jsbsim_mxs.config import (
+from jsbsim_mxs.training import config
+from jsbsim_mxs.training.config import (
     PRESETS,
     PUBLISHED_PRESETS,
     ConfigError,
@@ -416,7 +416,7 @@ def test_load_waypoints_missing_file(tmp_path):
 
 
 def test_presets_directory_holds_exactly_the_presets():
-    folder = Path(config.__file__).parent / "presets"
+    folder = Path(config.__file__).parents[1] / "presets"
     assert sorted(p.stem for p in folder.glob("*.toml")) == list(PRESETS)
 
 

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import jsbsim_mxs  # noqa: F401  (registers jsbsim_mxs/MXS-v0)
-from jsbsim_mxs.env import MXSEnv
-from jsbsim_mxs.fits import load_fits
-from jsbsim_mxs.model import ReferenceModel, published_start
+from jsbsim_mxs.aero.fits import load_fits
+from jsbsim_mxs.aero.model import ReferenceModel, published_start
+from jsbsim_mxs.envs.env import MXSEnv
 
 ENV_ID = "jsbsim_mxs/MXS-v0"
 FITS = load_fits()
@@ -648,7 +648,7 @@ def test_env_flies_like_the_reference_model():
 
 def test_run_g_start_noise_rotates_the_body_velocity() -> None:
     """Published run G: airspeed 15 +- 1, alpha = trim +- 0.2 rad, pitch left at trim."""
-    from jsbsim_mxs.config import load_preset
+    from jsbsim_mxs.training.config import load_preset
 
     env = MXSEnv(**load_preset("G").env_kwargs())
     trim_alpha = env._trim[0]

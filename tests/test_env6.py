@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import jsbsim_mxs
-from jsbsim_mxs.env6 import MXS6Env
+from jsbsim_mxs.envs.env6 import MXS6Env
+from jsbsim_mxs.envs.rewards_lateral import Roll
 from jsbsim_mxs.manoeuvres import ManoeuvreError, StepState
-from jsbsim_mxs.rewards_lateral import Roll
 
 FULL = math.radians(30.0)
 
@@ -149,7 +149,7 @@ def test_lateral_start_and_pickling():
 
 
 def test_flight_figure(tmp_path):
-    from jsbsim_mxs.plots3d import REQUIRED, plot_flight_3d
+    from jsbsim_mxs.plots.plots3d import REQUIRED, plot_flight_3d
 
     t = np.arange(1, 101) * 0.01
     flight = {k: np.zeros_like(t) for k in REQUIRED}
@@ -162,7 +162,7 @@ def test_flight_figure(tmp_path):
 
 
 def test_mxs_v0_refuses_a_manoeuvre_that_needs_the_lateral_axes():
-    from jsbsim_mxs.env import MXSEnv
+    from jsbsim_mxs.envs.env import MXSEnv
 
     with pytest.raises(ValueError, match=r"'roll' needs the lateral axes.*six_dof"):
         MXSEnv("roll")
@@ -171,9 +171,9 @@ def test_mxs_v0_refuses_a_manoeuvre_that_needs_the_lateral_axes():
 def test_a_six_dof_run_through_the_cli(tmp_path, capsys):
     """The roll preset trains, evaluates (3-D figure, lateral CSV columns), replots and flies the
     ladder through the ordinary commands; export says it is for MXS-v0 runs."""
-    from jsbsim_mxs import trajectory
     from jsbsim_mxs.cli import main
-    from jsbsim_mxs.config import load_preset
+    from jsbsim_mxs.flight import trajectory
+    from jsbsim_mxs.training.config import load_preset
 
     cfg = load_preset("roll")
     assert cfg.env_id() == "jsbsim_mxs/MXS6-v0" and "six_dof" not in cfg.env_kwargs()

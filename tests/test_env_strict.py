@@ -9,8 +9,8 @@ import pickle
 import numpy as np
 import pytest
 
-from jsbsim_mxs.env import MXSEnv
-from jsbsim_mxs.sim import Simulator, Start
+from jsbsim_mxs.envs.env import MXSEnv
+from jsbsim_mxs.flight.sim import Simulator, Start
 
 OK = np.array([0.0, 0.25], np.float32)
 

@@ -19,11 +19,8 @@ import numpy as np
 import onnx
 import pytest
 
-from jsbsim_mxs import trajectory
 from jsbsim_mxs.cli import main
-from jsbsim_mxs.env import MAX_ELEVATOR, MAX_RATE, MXSEnv
-from jsbsim_mxs.evaluate import fly_episode, load_model
-from jsbsim_mxs.export import (
+from jsbsim_mxs.deploy.export import (
     Actor,
     ExportError,
     _check_layout,
@@ -31,8 +28,11 @@ from jsbsim_mxs.export import (
     observation_layout,
     random_observations,
 )
+from jsbsim_mxs.envs.env import MAX_ELEVATOR, MAX_RATE, MXSEnv
+from jsbsim_mxs.evaluation.evaluate import fly_episode, load_model
+from jsbsim_mxs.flight import trajectory
 from jsbsim_mxs.policy import Controller, CPolicy, load_policy
-from jsbsim_mxs.train import load_run_config
+from jsbsim_mxs.training.train import load_run_config
 
 BACKENDS = ("numpy", "onnxruntime", "c")
 CC_FLAGS = ["-O2", "-std=c99", "-shared", "-fPIC", "-Wall", "-Wextra", "-pedantic", "-Werror"]

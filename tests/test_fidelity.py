@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from jsbsim_mxs import fidelity
-from jsbsim_mxs.model import ReferenceModel
-from jsbsim_mxs.sim import Start
+from jsbsim_mxs.aero.model import ReferenceModel
+from jsbsim_mxs.flight import fidelity
+from jsbsim_mxs.flight.sim import Start
 
 N_STATES = 1000
 FORCE_BOUND = 0.01      # of the reference's largest |value| over the sample

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from jsbsim_mxs.fits import FitsError, default_fits_path, load_fits
+from jsbsim_mxs.aero.fits import FitsError, default_fits_path, load_fits
 
 BUNDLED = Path(__file__).resolve().parent.parent / "aircraft" / "mxs2" / "mxs2_fits.toml"
 

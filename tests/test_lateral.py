@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jsbsim_mxs import lateral_fit
+from jsbsim_mxs.aero import lateral_fit
+from jsbsim_mxs.aero.fits import LATERAL_KEYS, FitsError, load_fits
+from jsbsim_mxs.aero.lateral import FITTED, RATE_KEYS, LateralModel, LateralParams
+from jsbsim_mxs.aero.model import ReferenceModel
+from jsbsim_mxs.aero.sixdof import SixDoFModel, lateral_modes
 from jsbsim_mxs.cli import main
-from jsbsim_mxs.fits import LATERAL_KEYS, FitsError, load_fits
-from jsbsim_mxs.lateral import FITTED, RATE_KEYS, LateralModel, LateralParams
-from jsbsim_mxs.model import ReferenceModel
-from jsbsim_mxs.sixdof import SixDoFModel, lateral_modes
 
 REPO = Path(__file__).resolve().parent.parent
 FITS_TOML = REPO / "aircraft" / "mxs2" / "mxs2_fits.toml"

@@ -17,11 +17,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jsbsim_mxs import fidelity, xml
+from jsbsim_mxs.aero import xml
+from jsbsim_mxs.aero.sixdof import LATERAL_STATE, SixDoFModel, lateral_modes
+from jsbsim_mxs.flight import fidelity
+from jsbsim_mxs.flight.sim import FT, LBF, Simulator, Start
+from jsbsim_mxs.flight.trim import find_trim
 from jsbsim_mxs.paths import jsbsim_root
-from jsbsim_mxs.sim import FT, LBF, Simulator, Start
-from jsbsim_mxs.sixdof import LATERAL_STATE, SixDoFModel, lateral_modes
-from jsbsim_mxs.trim import find_trim
 
 REPO = jsbsim_root()
 N_STATES = 400
@@ -117,7 +118,7 @@ def _longitudinal_only_root(fits, tmp: Path) -> Path:
 
 
 def _fly(sim: Simulator, fits, c: np.ndarray, wind=None) -> np.ndarray:
-    from jsbsim_mxs.wind import CALM
+    from jsbsim_mxs.aero.wind import CALM
 
     sim.reload()
     start = fidelity.published_start(fits)
@@ -154,7 +155,7 @@ def test_longitudinal_flights_are_bit_for_bit_the_longitudinal_build(fits, tmp_p
 def test_longitudinal_env_aircraft_ignores_side_gusts(fits, tmp_path):
     # Turbulence has side gusts: with its lateral aerodynamics switched off (MXS-v0's
     # Simulator) the 6-DoF aircraft still flies exactly the longitudinal-only build.
-    from jsbsim_mxs.wind import parse_wind
+    from jsbsim_mxs.aero.wind import parse_wind
 
     wind = parse_wind({"turbulence": {"model": "dryden", "severity": "moderate",
                                       "height": 30.0}}, "wind")

@@ -34,9 +34,9 @@ from jsbsim_mxs import (
     register_manoeuvre,
     registered_manoeuvres,
 )
-from jsbsim_mxs.config import _SCHEMA, ConfigError, load_config, load_preset
+from jsbsim_mxs.envs.rewards import MANOEUVRES, Climb, Descent, Hover, Turnaround
 from jsbsim_mxs.manoeuvres import _REGISTRY, RESERVED_NAMES, build_manoeuvres, manoeuvre_spec
-from jsbsim_mxs.rewards import MANOEUVRES, Climb, Descent, Hover, Turnaround
+from jsbsim_mxs.training.config import _SCHEMA, ConfigError, load_config, load_preset
 
 HERE = Path(__file__).resolve()
 REPO = HERE.parent.parent
@@ -84,7 +84,7 @@ def test_published_manoeuvres_are_registered_through_the_api():
         assert _REGISTRY[cls.name].target is cls and _REGISTRY[cls.name].portable
         assert manoeuvre_class(cls.name) is cls
         assert manoeuvre_spec(cls) == cls.name
-        assert manoeuvre_class(f"jsbsim_mxs.rewards:{cls.__name__}") is cls
+        assert manoeuvre_class(f"jsbsim_mxs.envs.rewards:{cls.__name__}") is cls
     p = manoeuvre_params("descent")
     assert list(p) == ["x_lim", "u_lim", "w_climb", "w_theta", "w_wp", "waypoints", "v0"]
     assert (p["x_lim"].default, p["x_lim"].gt, p["x_lim"].what) == (30.0, 0.0, "a number > 0")
@@ -104,7 +104,7 @@ def test_env_builds_through_the_registry():
     assert list(built) == ["quick_climb", "hover"]
     assert built["quick_climb"] == Quick(x_lim=12.0) and built["hover"] == Hover(hover_steps=9)
     with pytest.raises(ManoeuvreError, match="already registered"):
-        register_manoeuvre("quick_climb", "jsbsim_mxs.rewards:Climb")
+        register_manoeuvre("quick_climb", "jsbsim_mxs.envs.rewards:Climb")
     assert manoeuvre_spec(Quick) == "quick_climb"  # defined in a function: known here only
 
 
@@ -135,8 +135,8 @@ def test_file_and_module_paths_find_the_same_manoeuvre():
 @pytest.mark.parametrize(("spec", "match"), [
     ("loop", r"unknown manoeuvre 'loop'; valid names: descent, hover, turnaround, climb"),
     ("no_such_module_xyz:Perch", r"cannot import no_such_module_xyz: ModuleNotFoundError"),
-    ("jsbsim_mxs.rewards:Nope", r"jsbsim_mxs.rewards has no Nope"),
-    ("jsbsim_mxs.rewards:StepState", r"not a jsbsim_mxs.Manoeuvre subclass"),
+    ("jsbsim_mxs.envs.rewards:Nope", r"jsbsim_mxs.envs.rewards has no Nope"),
+    ("jsbsim_mxs.envs.rewards:StepState", r"not a jsbsim_mxs.Manoeuvre subclass"),
     ("missing_file.py:Perch", r"no such file"),
     (":Perch", r"expected 'package.module:Class'"),
 ])
@@ -208,7 +208,7 @@ def test_classes_that_cannot_be_manoeuvres_are_refused():
 
 
 def test_reserved_names_cover_the_env_and_config_options():
-    from jsbsim_mxs.env import MXSEnv
+    from jsbsim_mxs.envs.env import MXSEnv
 
     options = set(inspect.signature(MXSEnv.__init__).parameters) - {"self", "reward_params"}
     assert options <= RESERVED_NAMES
@@ -227,7 +227,7 @@ def test_reserved_names_cover_the_env_and_config_options():
     ({"x_end": 0}, r"manoeuvre 'hold_level': x_end must be a number > 0, got 0"),
 ])
 def test_env_validates_parameters_of_a_user_manoeuvre(params, match):
-    from jsbsim_mxs.env import MXSEnv
+    from jsbsim_mxs.envs.env import MXSEnv
 
     with pytest.raises(ValueError, match=match) as info:
         MXSEnv(manoeuvre="hold_level", **params)
@@ -331,7 +331,7 @@ def test_published_presets_are_unchanged_by_the_api():
 
 
 def test_env_flies_a_user_manoeuvre_alone_and_beside_a_published_one():
-    from jsbsim_mxs.env import MXSEnv
+    from jsbsim_mxs.envs.env import MXSEnv
 
     env = MXSEnv(manoeuvres=["hover", f"{HERE}:HoldLevel"], reduced_observation=True,
                  x_end=3.0, hover_steps=400)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jsbsim_mxs.model import ReferenceModel, published_start
+from jsbsim_mxs.aero.model import ReferenceModel, published_start
 
 DATA = Path(__file__).parent / "data"
 INPUTS = ("u_mps", "w_mps", "q_radps", "elevator_rad", "throttle")

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jsbsim_mxs import plots, trajectory
+from jsbsim_mxs.flight import trajectory
+from jsbsim_mxs.plots import plots
 
 
 def pull_up(n: int = 300, dt: float = 0.01) -> dict[str, np.ndarray]:

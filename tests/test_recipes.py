@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from jsbsim_mxs import runs
 from jsbsim_mxs.cli import main
-from jsbsim_mxs.config import MANOEUVRE_KEYS, RECIPES, load_preset
-from jsbsim_mxs.episodes import evaluate_policy
+from jsbsim_mxs.envs.episodes import evaluate_policy
+from jsbsim_mxs.training import runs
+from jsbsim_mxs.training.config import MANOEUVRE_KEYS, RECIPES, load_preset
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -24,11 +24,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jsbsim_mxs import runs
+from jsbsim_mxs.aero.fits import load_fits
 from jsbsim_mxs.cli import main
-from jsbsim_mxs.config import load_config, load_preset, load_waypoints
-from jsbsim_mxs.fits import load_fits
-from jsbsim_mxs.train import resume_run, train
+from jsbsim_mxs.training import runs
+from jsbsim_mxs.training.config import load_config, load_preset, load_waypoints
+from jsbsim_mxs.training.train import resume_run, train
 
 REPO = Path(__file__).resolve().parent.parent
 FITS = REPO / "aircraft" / "mxs2" / "mxs2_fits.toml"
@@ -267,7 +267,7 @@ def test_rng_states_are_saved_and_restored() -> None:
 
     import torch
 
-    from jsbsim_mxs.train import make_vec_env, restore_rng, rng_state
+    from jsbsim_mxs.training.train import make_vec_env, restore_rng, rng_state
 
     cfg = tiny_config("G")
     venv = make_vec_env(cfg, 5)
@@ -564,7 +564,7 @@ def test_evaluate_and_plot_refuse_outputs_that_are_not_files(
 # --- replay: range, divergence, memory; a byte-order mark everywhere --------------------------
 def test_replay_flags_a_diverged_flight(tmp_path: Path, capsys: pytest.CaptureFixture,
                                         monkeypatch: pytest.MonkeyPatch) -> None:
-    from jsbsim_mxs import replay
+    from jsbsim_mxs.flight import replay
 
     # Full throttle from 15 m/s passes 15.2 m/s within a second: with the limit put there,
     # the flight "diverges" on a row the test can know.
@@ -574,7 +574,7 @@ def test_replay_flags_a_diverged_flight(tmp_path: Path, capsys: pytest.CaptureFi
     assert main(["replay", str(src), "--out", str(out)]) == 1
     err = capsys.readouterr().err
     assert "diverged at row" in err and "airspeed" in err and "Traceback" not in err
-    from jsbsim_mxs import trajectory
+    from jsbsim_mxs.flight import trajectory
 
     traj = trajectory.read_csv(out)
     row = int(err.split("diverged at row ")[1].split()[0])
@@ -597,7 +597,7 @@ def test_replay_streams(tmp_path: Path) -> None:
 
 
 def test_a_byte_order_mark_just_works(tmp_path: Path) -> None:
-    from jsbsim_mxs import trajectory
+    from jsbsim_mxs.flight import trajectory
 
     bom = "\ufeff"
     src = tmp_path / "c.csv"

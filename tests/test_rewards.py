@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from jsbsim_mxs.rewards import (
+from jsbsim_mxs.envs.rewards import (
     MANOEUVRE_PARAMS,
     MANOEUVRES,
     Climb,

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jsbsim_mxs import robustness
 from jsbsim_mxs.cli import main
-from jsbsim_mxs.train import load_run_config
+from jsbsim_mxs.evaluation import robustness
+from jsbsim_mxs.training.train import load_run_config
 
 LADDER = """
 [[level]]
@@ -109,9 +109,9 @@ def test_outputs_exist_and_agree(run: Path, ladder: Path, flown: tuple[dict, str
 
 def test_lockstep_equals_episodes_flown_one_at_a_time(run: Path, ladder: Path,
                                                        flown: tuple[dict, str]) -> None:
-    from jsbsim_mxs.env import MXSEnv
-    from jsbsim_mxs.evaluate import fly_episode, load_model
-    from jsbsim_mxs.lockstep import DeterministicPolicy
+    from jsbsim_mxs.envs.env import MXSEnv
+    from jsbsim_mxs.evaluation.evaluate import fly_episode, load_model
+    from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
 
     model = load_model(run)
     policy = DeterministicPolicy(model)

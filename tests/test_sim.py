@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from jsbsim_mxs.model import ReferenceModel, published_start
-from jsbsim_mxs.sim import STATE_NAMES, Simulator, Start, is_finite
-from jsbsim_mxs.trim import TrimError, find_trim
+from jsbsim_mxs.aero.model import ReferenceModel, published_start
+from jsbsim_mxs.flight.sim import STATE_NAMES, Simulator, Start, is_finite
+from jsbsim_mxs.flight.trim import TrimError, find_trim
 
 G = 9.80665
 PUBLISHED_ALPHA_DEG = 2.0575192094723063

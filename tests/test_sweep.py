@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from jsbsim_mxs import sweep_run
 from jsbsim_mxs.cli import main
-from jsbsim_mxs.sweep import FINISHED, INTERRUPTED, UNEVALUATED, load_sweep, trial_state
+from jsbsim_mxs.tune import sweep_run
+from jsbsim_mxs.tune.sweep import FINISHED, INTERRUPTED, UNEVALUATED, load_sweep, trial_state
 
 HAVE_RAY = sweep_run.ray_available()
 needs_ray = pytest.mark.skipif(not HAVE_RAY, reason="ray[tune] is not installed")
@@ -268,7 +268,7 @@ def test_rerun_keeps_finished_trials_and_report_is_regenerable(
 
 
 def test_shipped_recipe_sweeps_keep_the_task_and_the_budget() -> None:
-    from jsbsim_mxs.config import load_preset
+    from jsbsim_mxs.training.config import load_preset
 
     files = sorted((Path(__file__).parents[1] / "jsbsim_mxs" / "sweeps").glob("*.toml"))
     assert [f.stem for f in files] == list("ABCDEFG")

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from jsbsim_mxs import trajectory
 from jsbsim_mxs.cli import main
+from jsbsim_mxs.flight import trajectory
 
 
 @pytest.fixture(scope="module")

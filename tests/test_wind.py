@@ -8,9 +8,9 @@ import pickle
 import numpy as np
 import pytest
 
-from jsbsim_mxs.env import MXSEnv
-from jsbsim_mxs.sim import Simulator, Start
-from jsbsim_mxs.wind import SEVERITIES, WindRanges, milspec_low_altitude, parse_wind
+from jsbsim_mxs.aero.wind import SEVERITIES, WindRanges, milspec_low_altitude, parse_wind
+from jsbsim_mxs.envs.env import MXSEnv
+from jsbsim_mxs.flight.sim import Simulator, Start
 
 TRIM_ACTION = np.array([0.0, 0.2433], np.float32)
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from jsbsim_mxs.fits import load_fits
-from jsbsim_mxs.model import ReferenceModel
-from jsbsim_mxs.xml import build_tables, generated_files
+from jsbsim_mxs.aero.fits import load_fits
+from jsbsim_mxs.aero.model import ReferenceModel
+from jsbsim_mxs.aero.xml import build_tables, generated_files
 
 REPO = Path(__file__).resolve().parent.parent
 AIRCRAFT_XML = REPO / "aircraft" / "mxs2" / "mxs2.xml"

@@ -12,7 +12,7 @@ import gymnasium as gym
 import pytest
 
 import jsbsim_mxs
-from jsbsim_mxs.config import (
+from jsbsim_mxs.training.config import (
     PRESETS,
     PUBLISHED_PRESETS,
     RL_ZOO3_FILE,

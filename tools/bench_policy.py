@@ -78,9 +78,9 @@ def _untrained_run(preset: str, folder: Path) -> Path:
     """A run folder holding an untrained PPO of the preset's shape."""
     from stable_baselines3 import PPO
 
-    from jsbsim_mxs.config import load_preset
-    from jsbsim_mxs.env import MXSEnv
-    from jsbsim_mxs.fits import load_fits
+    from jsbsim_mxs.aero.fits import load_fits
+    from jsbsim_mxs.envs.env import MXSEnv
+    from jsbsim_mxs.training.config import load_preset
 
     cfg = load_preset(preset)
     run = folder / preset
@@ -131,10 +131,10 @@ def _native(folder: Path, tmp: Path, calls: int, repeats: int):
 def bench(runs: dict[str, Path | None], calls: int, repeats: int) -> dict:
     import torch
 
-    from jsbsim_mxs.evaluate import load_model
-    from jsbsim_mxs.export import export_run, observation_layout, random_observations
+    from jsbsim_mxs.deploy.export import export_run, observation_layout, random_observations
+    from jsbsim_mxs.evaluation.evaluate import load_model
     from jsbsim_mxs.policy import load_policy
-    from jsbsim_mxs.train import load_run_config
+    from jsbsim_mxs.training.train import load_run_config
 
     torch.set_num_threads(1)
     result: dict = {"load_average_before": os.getloadavg(), "cpu": platform.processor() or

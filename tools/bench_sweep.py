@@ -35,7 +35,7 @@ def ray_startup(cpus: int, repeats: int = 3) -> list[float]:
     """Seconds for ray.init on ``cpus`` CPUs (a fresh local Ray each time)."""
     import ray
 
-    from jsbsim_mxs.sweep_run import start_ray
+    from jsbsim_mxs.tune.sweep_run import start_ray
 
     times = []
     for _ in range(repeats):
@@ -48,8 +48,8 @@ def throughput(cpus: int, n_trials: int, steps: int, folder: Path) -> dict[str, 
     """Run ``n_trials`` trials on a local Ray of ``cpus`` CPUs; time the sweep alone."""
     import ray
 
-    from jsbsim_mxs.sweep import load_sweep
-    from jsbsim_mxs.sweep_run import run_sweep, start_ray
+    from jsbsim_mxs.tune.sweep import load_sweep
+    from jsbsim_mxs.tune.sweep_run import run_sweep, start_ray
 
     path = folder / f"bench{cpus}.toml"
     path.write_text(SWEEP.format(steps=steps, seeds=list(range(n_trials))))

@@ -1,10 +1,10 @@
 """How far an exported controller is from its SB3 model: open loop and closed loop.
 
-Open loop: the largest |action - SB3 action| of each form (numpy, onnxruntime, C through
-ctypes) over N observations, half from flights of the run (deterministic, then sampled actions,
-every manoeuvre) and half random states (`jsbsim_mxs.export.random_observations`). Closed loop:
-each form flies the deterministic episode of every manoeuvre from seed 0; prints the end reason,
-the step count and the largest difference of any trajectory column from the SB3 flight.
+Open loop: the largest |action - SB3 action| of each form (numpy, onnxruntime, C through ctypes)
+over N observations, half from flights of the run (deterministic, then sampled actions, every
+manoeuvre) and half random states (`jsbsim_mxs.deploy.export.random_observations`). Closed loop:
+each form flies the deterministic episode of every manoeuvre from seed 0; prints the end reason, the
+step count and the largest difference of any trajectory column from the SB3 flight.
 
     python tools/check_export.py RUN EXPORTED [--observations 10000] [--json]
 """
@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from jsbsim_mxs.env import MXSEnv
-from jsbsim_mxs.evaluate import fly_episode, load_model
-from jsbsim_mxs.export import observation_layout, random_observations
+from jsbsim_mxs.deploy.export import observation_layout, random_observations
+from jsbsim_mxs.envs.env import MXSEnv
+from jsbsim_mxs.evaluation.evaluate import fly_episode, load_model
 from jsbsim_mxs.policy import load_policy
-from jsbsim_mxs.train import load_run_config
+from jsbsim_mxs.training.train import load_run_config
 
 BACKENDS = ("numpy", "onnxruntime", "c")
 

@@ -1,6 +1,6 @@
 """Linear lateral-directional modes of the MXS2 about its 15 m/s trim, and their sensitivity.
 
-Linearises the 6-DoF reference equations (jsbsim_mxs.sixdof) numerically about the wings-level
+Linearises the 6-DoF reference equations (jsbsim_mxs.aero.sixdof) numerically about the wings-level
 trim at the airspeed given, prints the roll subsidence, spiral and Dutch roll eigenvalues with
 time constants, damping and period, then the same with each rate derivative of the fits file at
 50% and 150% of its value, and with an assumed product of inertia Ixz = +-0.005 kg m^2.
@@ -13,8 +13,8 @@ import argparse
 import json
 import math
 
-from jsbsim_mxs.fits import load_fits
-from jsbsim_mxs.sixdof import ModeReport, lateral_modes, rate_sensitivity
+from jsbsim_mxs.aero.fits import load_fits
+from jsbsim_mxs.aero.sixdof import ModeReport, lateral_modes, rate_sensitivity
 
 IXZ_GUESS = 0.005  # kg m^2: about 0.1 sqrt(Ixx Izz), a generous bound for this airframe
 

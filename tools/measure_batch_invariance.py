@@ -13,11 +13,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from jsbsim_mxs import robustness
-from jsbsim_mxs.env import MXSEnv
-from jsbsim_mxs.evaluate import fly_episode, load_model
-from jsbsim_mxs.lockstep import DeterministicPolicy
-from jsbsim_mxs.train import load_run_config
+from jsbsim_mxs.envs.env import MXSEnv
+from jsbsim_mxs.evaluation import robustness
+from jsbsim_mxs.evaluation.evaluate import fly_episode, load_model
+from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
+from jsbsim_mxs.training.train import load_run_config
 
 
 class SB3Batch:

@@ -15,9 +15,9 @@ import math
 
 import numpy as np
 
-from jsbsim_mxs import fidelity
-from jsbsim_mxs.fits import load_fits
-from jsbsim_mxs.sim import Simulator
+from jsbsim_mxs.aero.fits import load_fits
+from jsbsim_mxs.flight import fidelity
+from jsbsim_mxs.flight.sim import Simulator
 
 NAMES = {1: "Euler", 2: "trapezoidal", 3: "AB2", 4: "AB3", 5: "AB4"}
 

@@ -13,9 +13,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from jsbsim_mxs import xml
-from jsbsim_mxs.fits import load_fits
-from jsbsim_mxs.sim import Simulator, Start
+from jsbsim_mxs.aero import xml
+from jsbsim_mxs.aero.fits import load_fits
+from jsbsim_mxs.flight.sim import Simulator, Start
 
 FRAMES = 400
 

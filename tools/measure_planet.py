@@ -6,8 +6,8 @@ point 100 m away along the ground (the planet's curvature). Usage: python tools/
 
 from __future__ import annotations
 
-from jsbsim_mxs import physics
-from jsbsim_mxs.sim import FT, Simulator, Start
+from jsbsim_mxs.aero import physics
+from jsbsim_mxs.flight.sim import FT, Simulator, Start
 
 
 def main() -> None:

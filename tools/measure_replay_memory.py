@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from jsbsim_mxs.fits import load_fits
+from jsbsim_mxs.aero.fits import load_fits
 
 
 def main() -> int:

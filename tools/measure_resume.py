@@ -33,11 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
-from jsbsim_mxs import runs
-from jsbsim_mxs.config import load_preset
-from jsbsim_mxs.env import MXSEnv
-from jsbsim_mxs.episodes import evaluate_policy, headline
-from jsbsim_mxs.train import resume_run, train
+from jsbsim_mxs.envs.env import MXSEnv
+from jsbsim_mxs.envs.episodes import evaluate_policy, headline
+from jsbsim_mxs.training import runs
+from jsbsim_mxs.training.config import load_preset
+from jsbsim_mxs.training.train import resume_run, train
 
 
 def _weights(run: Path) -> dict[str, np.ndarray]:

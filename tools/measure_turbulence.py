@@ -25,9 +25,9 @@ import sys
 
 import numpy as np
 
-from jsbsim_mxs.sim import FT, Simulator, Start
-from jsbsim_mxs.trim import find_trim
-from jsbsim_mxs.wind import MODELS, SEVERITIES, milspec_low_altitude, parse_wind
+from jsbsim_mxs.aero.wind import MODELS, SEVERITIES, milspec_low_altitude, parse_wind
+from jsbsim_mxs.flight.sim import FT, Simulator, Start
+from jsbsim_mxs.flight.trim import find_trim
 
 
 def sample(sim: Simulator, trim, model: str, severity: str, seed: int, seconds: float,

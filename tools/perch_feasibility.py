@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from jsbsim_mxs.env import MXSEnv
+from jsbsim_mxs.envs.env import MXSEnv
 
 PERCH = f"{Path(__file__).resolve().parent.parent / 'examples' / 'perch.py'}:Perch"
 

@@ -42,7 +42,7 @@ def flight_margin(run: Path) -> dict:
 
     Reads the perch geometry from config.toml as plain TOML (earlier designs had other reward
     keys, so it is not validated) with the example's defaults, and eval/output.csv."""
-    from jsbsim_mxs import trajectory
+    from jsbsim_mxs.flight import trajectory
 
     env = tomllib.loads((run / "config.toml").read_text())["env"]
     xp, zp = env.get("ahead", 20.0), env.get("below", 5.0)
@@ -96,9 +96,9 @@ def perch_counts(run: Path, args: argparse.Namespace) -> dict:
     checkpoint's deterministic flight from the published start."""
     import torch
 
-    from jsbsim_mxs import runs
-    from jsbsim_mxs.env import MXSEnv
-    from jsbsim_mxs.episodes import fly_episode
+    from jsbsim_mxs.envs.env import MXSEnv
+    from jsbsim_mxs.envs.episodes import fly_episode
+    from jsbsim_mxs.training import runs
 
     model = runs.load_model(run)
     cfg = runs.load_config(run)

@@ -27,10 +27,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from jsbsim_mxs import runs
-from jsbsim_mxs.episodes import evaluate_policy
+from jsbsim_mxs.envs.episodes import evaluate_policy
 from jsbsim_mxs.files import write_atomic
-from jsbsim_mxs.sweep import read_curve
+from jsbsim_mxs.training import runs
+from jsbsim_mxs.tune.sweep import read_curve
 
 # The env keys that make "the published start": copied from the published config onto each run's.
 CONDITIONS = ("start", "airspeed", "airspeed_noise", "alpha_noise", "gamma_noise", "wind",

@@ -11,8 +11,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from jsbsim_mxs.config import RL_ZOO3_FILE, rl_zoo3_yaml
 from jsbsim_mxs.files import write_atomic
+from jsbsim_mxs.training.config import RL_ZOO3_FILE, rl_zoo3_yaml
 
 
 def main() -> int:

@@ -31,9 +31,9 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from jsbsim_mxs import robustness
 from jsbsim_mxs.cli import main as cli
-from jsbsim_mxs.robustness_plots import plot_comparison
+from jsbsim_mxs.evaluation import robustness
+from jsbsim_mxs.plots.robustness_plots import plot_comparison
 
 
 class ToolError(Exception):

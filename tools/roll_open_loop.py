@@ -1,6 +1,6 @@
 """Fly the 6-DoF roll with no agent: full right aileron for 1.05 s at the published trim.
 
-Shows that the manoeuvre `roll` (jsbsim_mxs.rewards_lateral) can be flown by the simplest
+Shows that the manoeuvre `roll` (jsbsim_mxs.envs.rewards_lateral) can be flown by the simplest
 input, and how much height a roll costs without elevator work. Prints the result as JSON and
 draws the flight (ground track, side view, angles, surfaces):
 
@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from jsbsim_mxs.env6 import MXS6Env
-from jsbsim_mxs.plots3d import plot_flight_3d
+from jsbsim_mxs.envs.env6 import MXS6Env
+from jsbsim_mxs.plots.plots3d import plot_flight_3d
 
 AILERON_STEPS = 105  # 1.05 s: one turn at the roll rate full aileron gives
 

@@ -29,8 +29,8 @@ def _sampled(run: Path, episodes: int) -> dict[str, int]:
     """Successes per manoeuvre in `episodes` episodes flown with sampled actions."""
     import torch
 
-    from jsbsim_mxs import runs
-    from jsbsim_mxs.episodes import evaluate_policy
+    from jsbsim_mxs.envs.episodes import evaluate_policy
+    from jsbsim_mxs.training import runs
 
     torch.manual_seed(0)
     model = runs.load_model(run)
