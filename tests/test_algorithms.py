@@ -286,3 +286,10 @@ def test_a_linear_learning_rate_falls_to_zero_and_survives_a_resume(tmp_path: Pa
     assert lr(run) == 0.0 and lr(run, "checkpoints/ckpt_512_steps.zip") == pytest.approx(1e-4)
     with pytest.raises(ConfigError, match=r"train\.lr_schedule"):
         load_config(_write(tmp_path, CLIMB + "[train]\nlr_schedule = 'cosine'\n"))
+
+
+def test_schedule_pickled_under_the_old_module_name_loads():
+    # Model zips saved before the stage layout name the schedule jsbsim_mxs.algorithms.
+    old = b"cjsbsim_mxs.algorithms\nLinearSchedule\n."
+    assert pickle.loads(old) is algorithms.LinearSchedule
+    assert algorithms.LinearSchedule.__module__ == "jsbsim_mxs.training.algorithms"
