@@ -141,7 +141,8 @@ def test_observation_layout_is_checked_against_the_env(runs: dict[str, Path]) ->
         for i, j in ((0, 1), (2, 3), (4, 5), (len(layout) - 2, len(layout) - 1)):
             swapped = [dict(e) for e in layout]
             swapped[i]["name"], swapped[j]["name"] = layout[j]["name"], layout[i]["name"]
-            with pytest.raises(ExportError, match=r"update jsbsim_mxs\.export\.observation_layout"):
+            with pytest.raises(ExportError,
+                               match=r"update jsbsim_mxs\.deploy\.export\.observation_layout"):
                 _check_layout(env, swapped)
 
 
