@@ -19,11 +19,8 @@ import numpy as np
 import onnx
 import pytest
 
-from jsbsim_mxs import trajectory
 from jsbsim_mxs.cli import main
-from jsbsim_mxs.env import MAX_ELEVATOR, MAX_RATE, MXSEnv
-from jsbsim_mxs.evaluate import fly_episode, load_model
-from jsbsim_mxs.export import (
+from jsbsim_mxs.deploy.export import (
     Actor,
     ExportError,
     _check_layout,
@@ -31,8 +28,11 @@ from jsbsim_mxs.export import (
     observation_layout,
     random_observations,
 )
+from jsbsim_mxs.envs.env import MAX_ELEVATOR, MAX_RATE, MXSEnv
+from jsbsim_mxs.evaluation.evaluate import fly_episode, load_model
+from jsbsim_mxs.flight import trajectory
 from jsbsim_mxs.policy import Controller, CPolicy, load_policy
-from jsbsim_mxs.train import load_run_config
+from jsbsim_mxs.training.train import load_run_config
 
 BACKENDS = ("numpy", "onnxruntime", "c")
 CC_FLAGS = ["-O2", "-std=c99", "-shared", "-fPIC", "-Wall", "-Wextra", "-pedantic", "-Werror"]
@@ -141,7 +141,8 @@ def test_observation_layout_is_checked_against_the_env(runs: dict[str, Path]) ->
         for i, j in ((0, 1), (2, 3), (4, 5), (len(layout) - 2, len(layout) - 1)):
             swapped = [dict(e) for e in layout]
             swapped[i]["name"], swapped[j]["name"] = layout[j]["name"], layout[i]["name"]
-            with pytest.raises(ExportError, match=r"update jsbsim_mxs\.export\.observation_layout"):
+            with pytest.raises(ExportError,
+                               match=r"update jsbsim_mxs\.deploy\.export\.observation_layout"):
                 _check_layout(env, swapped)
 
 

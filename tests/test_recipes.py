@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from jsbsim_mxs import runs
 from jsbsim_mxs.cli import main
-from jsbsim_mxs.config import MANOEUVRE_KEYS, RECIPES, load_preset
-from jsbsim_mxs.episodes import evaluate_policy
+from jsbsim_mxs.envs.episodes import evaluate_policy
+from jsbsim_mxs.training import runs
+from jsbsim_mxs.training.config import MANOEUVRE_KEYS, RECIPES, load_preset
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -39,7 +39,7 @@ def test_a_recipe_keeps_the_task_and_at_most_twice_the_budget(published: str,
 
 
 def test_the_recipe_sweeps_keep_the_task_and_at_most_twice_the_budget() -> None:
-    from jsbsim_mxs.sweep import load_sweep
+    from jsbsim_mxs.tune.sweep import load_sweep
 
     files = sorted((ROOT / "jsbsim_mxs" / "sweeps" / "recipes").glob("*.toml"))
     assert files
