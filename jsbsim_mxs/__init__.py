@@ -63,12 +63,12 @@ def _register() -> None:
         if env_id not in registry:
             register(id=env_id, entry_point=entry, kwargs={"manoeuvre": manoeuvre},
                      max_episode_steps=1000)
-    from .training.config import PRESETS, load_preset, preset_env_id
+    from .training.config import PRESETS, load_preset_env, preset_env_id
 
     for name in PRESETS:
         env_id = preset_env_id(name)
         if env_id not in registry:
-            cfg = load_preset(name)
+            cfg = load_preset_env(name)
             kwargs = cfg.env_kwargs()
             # The preset's env (MXS-v0, or MXS6-v0 for six_dof) with its settings as kwargs.
             register(id=env_id, entry_point=registry[cfg.env_id()].entry_point, kwargs=kwargs,

@@ -67,3 +67,14 @@ def test_known_exceptions_still_exist():
     for here, target in KNOWN:
         stage, module = here.split(".")
         assert target in _imports(PACKAGE / stage / f"{module}.py", ["jsbsim_mxs", stage]), here
+
+
+def test_importing_the_package_loads_no_torch() -> None:
+    # Registering the presets (some with SB3 keywords beyond the schema) must stay light.
+    import subprocess
+    import sys
+
+    code = ("import sys, jsbsim_mxs; "
+            "print(sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -65,8 +65,8 @@ PRESETS = tuple(sorted(p.stem for p in PRESET_DIR.glob("*.toml")))
 # Published run -> (the preset that learns it in most seeds, the model file that is its
 # controller: model.zip, or best_model.zip for the best evaluation during training);
 # docs/RESULTS.md, "Recipes".
-RECIPES = {"A": ("A-recipe", "best_model.zip"), "D": ("D-recipe", "model.zip"),
-           "E": ("E-wind", "model.zip")}
+RECIPES = {"A": ("A-recipe", "best_model.zip"), "B": ("B-recipe", "best_model.zip"),
+           "D": ("D-recipe", "model.zip"), "E": ("E-wind", "model.zip")}
 PUBLISHED_AIRSPEEDS = (15.0, 17.5, 20.0, 22.5, 25.0)  # m/s, the paper's trim points
 AIRSPEED_RANGE = (10.0, 25.0)  # m/s, where the trim solver works
 # The published manoeuvres' parameters (v0 is not settable: it stays the published 15 m/s). A
@@ -595,6 +595,18 @@ def preset_path(name: str) -> Path:
 def load_preset(name: str) -> RunConfig:
     """A shipped preset: the published runs A-G and our own (case-insensitive)."""
     return load_config(preset_path(name), where=f"preset {_preset_name(name)}")
+
+
+def load_preset_env(name: str) -> RunConfig:
+    """Preset ``name`` for its environment only: the trainer's and policy's SB3 keywords beyond
+    the schema's (``target_kl``, ``log_std_init``, ...) are left out, so registering the presets
+    when the package is imported needs no SB3, and so no torch. Not a config to train from."""
+    path, where = preset_path(name), f"preset {_preset_name(name)}"
+    raw = _parse_toml(_read(path, where), where)
+    for table in (*ALGO_TABLES.values(), "policy"):
+        if isinstance(raw.get(table), dict):
+            raw[table] = {k: v for k, v in raw[table].items() if k in _SCHEMA.get(table, {})}
+    return _resolve(raw, where, None, where, path.resolve().parent)
 
 
 def _csv_waypoints(text: str, where: str) -> list[list[float]]:
