@@ -2,8 +2,8 @@
 over seeds, and the learning curves.
 
 Every run, published or recipe, is flown here once per manoeuvre, deterministically, from the
-published preset's start (the start, airspeed, start noise and wind of the first --published run's
-config: still air and no noise except for run G's own start noise), with seed 0; that is the
+published preset's start (the start, airspeed, start noise and wind of --preset, or of the first
+--published run's config: still air and no noise except for run G's own start noise), with seed 0; that is the
 "Success" test of MANOEUVRES.md, so a recipe trained in randomised wind is judged in the published
 conditions. Nothing is written into the run folders. Wall time and steps come from each run's
 metadata.json; the curves from the recipe runs' evaluations.csv (the evaluation during training,
@@ -32,6 +32,7 @@ from typing import Any
 from jsbsim_mxs.envs.episodes import evaluate_policy
 from jsbsim_mxs.files import write_atomic
 from jsbsim_mxs.training import runs
+from jsbsim_mxs.training.config import ConfigError, load_preset
 from jsbsim_mxs.tune.sweep import read_curve
 
 # The env keys that make "the published start": copied from the published config onto each run's.
@@ -44,8 +45,7 @@ def fail(msg: str) -> None:
     raise SystemExit(2)
 
 
-def conditions(run: Path) -> dict[str, Any]:
-    env = runs.load_config(run).env
+def conditions(env: dict[str, Any]) -> dict[str, Any]:
     return {f"env.{k}": env.get(k, {} if k.startswith("wind") else None) for k in CONDITIONS}
 
 
@@ -156,8 +156,10 @@ def splice(path: Path, name: str, text: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--name", required=True, help="the recipe's name (table marker, figure)")
-    p.add_argument("--published", nargs="+", type=Path, required=True,
+    p.add_argument("--published", nargs="*", type=Path, default=[],
                    help="run folders trained with the published preset")
+    p.add_argument("--preset", help="the published preset whose start the runs fly from "
+                                    "(default: the first --published run's config)")
     p.add_argument("--recipe", nargs="+", type=Path, required=True,
                    help="run folders trained with the recipe")
     p.add_argument("--figures", type=Path, default=Path("docs/figures"))
@@ -166,22 +168,25 @@ def main(argv: list[str] | None = None) -> int:
     for run in [*a.published, *a.recipe]:
         if not runs.is_run(run) or not (run / runs.MODEL).is_file():
             fail(f"{run}: not a finished run folder (no {runs.MODEL})")
+    if not a.published and not a.preset:
+        fail("give --published runs, or --preset for the conditions to fly in")
     if a.results is not None:
         _markers(a.results, a.name)  # checked before anything is flown or drawn
     try:
-        conds = conditions(a.published[0])
-        groups = {"published": [fly(r, conds) for r in a.published],
-                  "recipe": [fly(r, conds) for r in a.recipe]}
+        conds = conditions(load_preset(a.preset).env if a.preset
+                           else runs.load_config(a.published[0]).env)
+        groups = {"published": [fly(r, conds) for r in a.published]} if a.published else {}
+        groups["recipe"] = [fly(r, conds) for r in a.recipe]
         if all((r / runs.BEST_MODEL).is_file() for r in a.recipe):
             groups["recipe, best evaluated"] = [fly(r, conds, runs.BEST_MODEL)
                                                 for r in a.recipe]
-    except runs.RunError as exc:
+    except (runs.RunError, ConfigError) as exc:
         fail(str(exc))
     table = render(groups)
-    pub = [f["terminal"] for e in groups["published"] for f in e["flights"].values()]
+    pub = [f["terminal"] for e in groups.get("published", []) for f in e["flights"].values()]
+    one = len(groups["recipe"][0]["flights"]) == 1
     figure = a.figures / f"recipe_{a.name}.png"
-    if plot(a.name, groups["recipe"], statistics.median(pub) if len(
-            groups["published"][0]["flights"]) == 1 else None, figure):
+    if plot(a.name, groups["recipe"], statistics.median(pub) if pub and one else None, figure):
         table += f"\n![Recipe {a.name}: learning curves](figures/{figure.name})\n"
     print(table)
     if a.results is not None:
