@@ -114,6 +114,12 @@ def test_the_table_flies_every_run_in_the_published_conditions(
     assert (tmp_path / "fig" / "recipe_E.png").stat().st_size > 10_000
     text = results.read_text()
     assert "old" not in text and text.endswith("tail\n") and rows["recipe"] in text
+    # Without published runs, --preset names the conditions: the same recipe rows.
+    assert _tool().main(["--name", "E", "--preset", "E", "--recipe", str(randomised),
+                         "--figures", str(tmp_path / "fig2")]) == 0
+    alone = {line.split(" | ")[1]: line for line in capsys.readouterr().out.splitlines()
+             if line.startswith("| climb")}
+    assert alone == {k: v for k, v in rows.items() if k != "published"}
 
 
 @pytest.mark.parametrize("case", ["markers", "not a run"])
