@@ -149,3 +149,13 @@ def temporaries(folder: Path) -> list[Path]:
         return []
     return sorted(p for p in folder.iterdir()
                   if p.name.startswith(".") and TMP_MARK in p.name and p.is_file())
+
+
+def between_markers(text: str, begin: str, end: str) -> tuple[str, str] | None:
+    """``text`` up to and with the first ``begin``, and from the first ``end`` after it on: the
+    two parts a generated table goes between (docs/RESULTS.md's tools). None if either is
+    missing."""
+    head, found, rest = text.partition(begin)
+    if not found or end not in rest:
+        return None
+    return head + begin, rest[rest.index(end):]

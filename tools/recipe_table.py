@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from jsbsim_mxs.envs.episodes import evaluate_policy
-from jsbsim_mxs.files import write_atomic
+from jsbsim_mxs.files import between_markers, write_atomic
 from jsbsim_mxs.training import runs
 from jsbsim_mxs.training.config import ConfigError, load_preset
 from jsbsim_mxs.tune.sweep import read_curve
@@ -142,10 +142,10 @@ def _markers(path: Path, name: str) -> tuple[str, str]:
         doc = path.read_text(encoding="utf-8")
     except OSError as exc:
         fail(f"{path}: unreadable ({exc.strerror})")
-    if doc.count(begin) != 1 or doc.count(end) != 1 or doc.index(begin) > doc.index(end):
+    parts = between_markers(doc, begin, end)
+    if parts is None:
         fail(f"{path}: needs one {begin!r} and, after it, one {end!r}")
-    head, rest = doc.split(begin)
-    return head + begin + "\n", rest[rest.index(end):]
+    return parts[0] + "\n", parts[1]
 
 
 def splice(path: Path, name: str, text: str) -> None:

@@ -27,31 +27,17 @@ import os
 import re
 import statistics
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from jsbsim_mxs.cli import main as cli
 from jsbsim_mxs.evaluation import robustness
+from jsbsim_mxs.files import between_markers, write_atomic
 from jsbsim_mxs.plots.robustness_plots import plot_comparison
 
 
 class ToolError(Exception):
     pass
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        mask = os.umask(0o022)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
 
 
 def _matches(result: Any, levels: tuple[robustness.Level, ...], episodes: int,
@@ -157,20 +143,19 @@ def main(argv: list[str] | None = None) -> int:
             doc = Path(args.results)
             begin = f"<!-- robustness:{args.name} begin (tools/robustness_table.py) -->"
             end = f"<!-- robustness:{args.name} end -->"
-            text = doc.read_text() if doc.is_file() else ""
-            if begin not in text or end not in text.partition(begin)[2]:
+            parts = between_markers(doc.read_text() if doc.is_file() else "", begin, end)
+            if parts is None:
                 raise ToolError(f"{doc}: add the markers {begin} and {end} where the table goes")
-            head, _, rest = text.partition(begin)
-            doc_text = f"{head}{begin}\n\n{md}\n{end}{rest.partition(end)[2]}"
+            doc_text = f"{parts[0]}\n\n{md}\n{parts[1]}"
         png = plot_comparison(groups, title=f"Robustness over the ladder: "
                                             f"{' vs '.join(groups)} ({args.episodes} episodes "
                                             "per level and run)")
     except (ToolError, robustness.LadderError) as exc:
         print(f"robustness_table: error: {exc}", file=sys.stderr)
         return 2
-    _write_atomic(figure, png)
+    write_atomic(figure, png)
     if doc is not None:
-        _write_atomic(doc, doc_text.encode())
+        write_atomic(doc, doc_text)
         print(f"wrote {doc}", file=sys.stderr)
     print(f"wrote {figure}", file=sys.stderr)
     print(md, end="")

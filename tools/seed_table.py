@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from jsbsim_mxs.cli import main as cli
+from jsbsim_mxs.files import between_markers, write_atomic
 
 
 def _sampled(run: Path, episodes: int) -> dict[str, int]:
@@ -100,8 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     begin = f"<!-- seeds:{args.name} begin (tools/seed_table.py) -->"
     end = f"<!-- seeds:{args.name} end -->"
     if args.results:  # checked before any flying or copying
-        text = args.results.read_text()
-        if begin not in text or end not in text:
+        parts = between_markers(args.results.read_text(), begin, end)
+        if parts is None:
             print(f"seed_table: {args.results}: add the markers {begin} and {end} first",
                   file=sys.stderr)
             return 2
@@ -110,9 +111,7 @@ def main(argv: list[str] | None = None) -> int:
                    args.sampled)
     print(table)
     if args.results:
-        head, _, rest = text.partition(begin)
-        _, _, tail = rest.partition(end)
-        args.results.write_text(f"{head}{begin}\n{table}{end}{tail}")
+        write_atomic(args.results, f"{parts[0]}\n{table}{parts[1]}")
         print(f"wrote {args.results}")
     return 0
 
