@@ -237,8 +237,10 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     formats = parse_formats(args.format)  # checked before the (slow) model load
     out = Path(args.out)
-    print(f"exporting {args.run} as {', '.join(formats)} + policy.json (checked against SB3)")
-    files = export_run(Path(args.run), out, formats)
+    model = "best_model.zip" if args.best else "model.zip"
+    print(f"exporting {args.run}/{model} as {', '.join(formats)} + policy.json (checked against "
+          "SB3)")
+    files = export_run(Path(args.run), out, formats, best=args.best)
     print(f"wrote {out}: " + ", ".join(f"{name} ({sha[:12]})" for name, sha in files.items()))
 
 
@@ -342,6 +344,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "jsbsim_mxs.policy.load_policy.")
     x.add_argument("run", help="a trained run folder (runs/NAME)")
     x.add_argument("--out", required=True, help="output folder (must not exist or be empty)")
+    x.add_argument("--best", action="store_true",
+                   help="export best_model.zip (the best of the evaluations during training, "
+                        "the controller of recipes that keep it) instead of model.zip")
     x.add_argument("--format", default="onnx,npz,c",
                    help="comma-separated subset of onnx,npz,c (default all; policy.json always)")
     x.set_defaults(func=cmd_export)

@@ -175,7 +175,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         result, episodes = robustness.run_ladder(run, levels, episodes=args.episodes,
                                                  seed=args.seed, source=source,
-                                                 progress=not args.no_progress)
+                                                 progress=not args.no_progress, best=args.best)
     except robustness.LadderError as exc:
         return fail(str(exc))
     wall = time.perf_counter() - t0
@@ -285,6 +285,9 @@ def add_training_commands(sub: Any) -> None:
                                    "turbulence, start noise), deterministic policy, and write "
                                    "RUN/robustness/robustness.json, .csv and .png.")
     r.add_argument("run", help="run folder (model.zip, config.toml)")
+    r.add_argument("--best", action="store_true",
+                   help="fly best_model.zip (the best of the evaluations during training) "
+                        "instead of model.zip; writes RUN/robustness_best/")
     r.add_argument("--episodes", type=int, default=50, metavar="N",
                    help="episodes per level and manoeuvre (50)")
     r.add_argument("--levels", metavar="FILE",

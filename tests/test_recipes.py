@@ -159,3 +159,68 @@ def test_evaluate_best_flies_the_best_model_into_its_own_folder(
     assert main(["evaluate", str(run), "--best"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "best_model.zip" in err and "--no-eval" in err, err
+
+
+def _run_with_other_best(two_runs: tuple[Path, Path], tmp_path: Path) -> Path:
+    """Run E with E-wind's final model as its best_model.zip: the two models surely differ, so a
+    command that flies the wrong one is caught."""
+    import shutil
+
+    run = tmp_path / "E"
+    shutil.copytree(two_runs[0], run)
+    shutil.copy(two_runs[1] / runs.MODEL, run / runs.BEST_MODEL)
+    assert _terminal_of(run, runs.BEST_MODEL) != _terminal_of(run, runs.MODEL)
+    return run
+
+
+def test_robustness_best_flies_the_best_model_into_its_own_folder(
+        two_runs: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    import json
+
+    run = _run_with_other_best(two_runs, tmp_path)
+    ladder = tmp_path / "ladder.toml"
+    ladder.write_text('[[level]]\nname = "calm"\n')
+    args = ["robustness", str(run), "--levels", str(ladder), "--episodes", "1", "--no-progress"]
+    assert main(args) == 0
+    final = (run / "robustness" / "robustness.json").read_bytes()
+    assert main([*args, "--best"]) == 0
+    best = json.loads((run / "robustness_best" / "robustness.json").read_text())
+    assert best["model"] == runs.BEST_MODEL and json.loads(final)["model"] == runs.MODEL
+    calm = best["levels"][0]["manoeuvres"]["climb"]
+    assert calm["terminal_reward"]["median"] == _terminal_of(run, runs.BEST_MODEL)
+    assert (run / "robustness" / "robustness.json").read_bytes() == final  # the final's stays
+    (run / runs.BEST_MODEL).unlink()
+    capsys.readouterr()
+    assert main([*args, "--best"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "best_model.zip" in err, err
+
+
+def test_export_best_exports_the_best_model(two_runs: tuple[Path, Path], tmp_path: Path,
+                                             capsys: pytest.CaptureFixture) -> None:
+    import hashlib
+    import json
+
+    import numpy as np
+
+    from jsbsim_mxs.policy import load_policy
+
+    run = _run_with_other_best(two_runs, tmp_path)
+    out = tmp_path / "export"
+    assert main(["export", str(run), "--best", "--out", str(out), "--format", "npz"]) == 0
+    spec = json.loads((out / "policy.json").read_text())
+    assert spec["provenance"]["model"] == runs.BEST_MODEL
+    assert spec["provenance"]["model_sha256"] == hashlib.sha256(
+        (run / runs.BEST_MODEL).read_bytes()).hexdigest()
+    env = runs.load_config(run).make_env()
+    obs, _ = env.reset(seed=0)
+    best = runs.load_model(run, runs.BEST_MODEL).predict(obs, deterministic=True)[0]
+    final = runs.load_model(run, runs.MODEL).predict(obs, deterministic=True)[0]
+    assert not np.allclose(best, final)
+    assert np.allclose(load_policy(out).act(obs[None])[0], best, atol=1e-5)
+    (run / runs.BEST_MODEL).unlink()
+    capsys.readouterr()
+    assert main(["export", str(run), "--best", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "best_model.zip" in err, err
+    assert not (tmp_path / "x").exists()

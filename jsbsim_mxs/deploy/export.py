@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 FORMATS = ("onnx", "npz", "c")
+MODEL, BEST_MODEL = "model.zip", "best_model.zip"  # as jsbsim_mxs.training.runs names them
 SPEC_VERSION = 1
 ONNX_OPSET = 18
 # Exported forms must reproduce the SB3 action to this (absolute, rad/s and throttle).
@@ -173,41 +174,56 @@ def _dense_layers(seq: Any, where: str) -> tuple[list[Any], str | None]:
     return linears, next(iter(acts), None)
 
 
-def _load_vecnormalize(run: Path, n_obs: int) -> Any:
+def _load_vecnormalize(run: Path, n_obs: int, name: str = MODEL) -> Any:
+    """The observation normalisation model `name` flies with: for model.zip vecnormalize.pkl
+    beside it; for best_model.zip (or a checkpoint) the statistics saved inside the zip."""
     import pickle
 
-    path = run / "vecnormalize.pkl"
-    if not path.exists():
-        return None
+    from ..training.normalize import VECNORMALIZE, read_member
+
+    if name == MODEL:
+        path = run / "vecnormalize.pkl"
+        where = str(path)
+        if not path.exists():
+            return None
+    else:
+        path = run / name
+        where = f"{path} ({VECNORMALIZE})"
     try:
-        with path.open("rb") as fh:
-            vn = pickle.load(fh)
+        data = path.read_bytes() if name == MODEL else read_member(path)
+        if data is None:
+            return None
+        vn = pickle.loads(data)
         rms, norm = vn.obs_rms, bool(vn.norm_obs)
         mean, var = np.asarray(rms.mean, np.float64), np.asarray(rms.var, np.float64)
         eps, clip = float(vn.epsilon), float(vn.clip_obs)
     except Exception as exc:  # any unpickling failure means the same: unusable file
-        raise ExportError(f"{path}: not a readable SB3 VecNormalize ({type(exc).__name__})"
+        raise ExportError(f"{where}: not a readable SB3 VecNormalize ({type(exc).__name__})"
                           ) from None
     if not norm:
         return None
     if mean.shape != (n_obs,) or var.shape != (n_obs,):
-        raise ExportError(f"{path}: statistics for {mean.shape} observations, the model takes "
+        raise ExportError(f"{where}: statistics for {mean.shape} observations, the model takes "
                           f"{n_obs}")
     if not (np.isfinite(mean).all() and np.isfinite(var).all() and (var >= 0).all()
             and math.isfinite(eps) and eps >= 0 and clip > 0):
-        raise ExportError(f"{path}: non-finite or negative statistics")
+        raise ExportError(f"{where}: non-finite or negative statistics")
     return vn
 
 
-def load_actor(run: Path) -> Actor:
-    """Load the run's model and take its deterministic actor apart; ExportError if it can't."""
+def load_actor(run: Path, name: str = MODEL) -> Actor:
+    """Load the run's model `name` (model.zip, or best_model.zip) and take its deterministic
+    actor apart; ExportError if it can't."""
     import torch
 
-    path = run / "model.zip"
+    path = run / name
     if not run.is_dir():
         raise ExportError(f"{run}: no such run folder")
     if not path.is_file():
-        raise ExportError(f"{path}: no trained model (is the run finished?)")
+        hint = ("is the run finished?" if name == MODEL else
+                "trained without evaluations during training?" if name == BEST_MODEL else
+                "no such file")
+        raise ExportError(f"{path}: no trained model ({hint})")
     algorithm, cls = _algorithm(path)
     import stable_baselines3 as sb3
     from stable_baselines3.common.torch_layers import FlattenExtractor
@@ -257,7 +273,7 @@ def load_actor(run: Path) -> Actor:
     biases = [m.bias.detach().cpu().numpy().astype(np.float32) for m in linears]
     if not all(np.isfinite(a).all() for a in weights + biases):
         raise ExportError(f"{path}: the actor has non-finite weights")
-    vn = _load_vecnormalize(run, obs_space.shape[0])
+    vn = _load_vecnormalize(run, obs_space.shape[0], name)
     mean = std = clip = None
     if vn is not None:
         mean = np.asarray(vn.obs_rms.mean, np.float64)
@@ -614,7 +630,8 @@ def _read_metadata(run: Path) -> dict[str, Any]:
 
 
 def build_spec(run: Path, actor: Actor, cfg: Any, layout: list[dict[str, Any]],
-               start: dict[str, float], meta: dict[str, Any]) -> dict[str, Any]:
+               start: dict[str, float], meta: dict[str, Any], model: str = MODEL
+               ) -> dict[str, Any]:
     from ..aero import physics
     from ..envs.env import MAX_ELEVATOR, MAX_RATE
     from ..training.train import _git_state
@@ -684,7 +701,7 @@ def build_spec(run: Path, actor: Actor, cfg: Any, layout: list[dict[str, Any]],
         "normalisation": norm,
         "provenance": {
             "run": str(run.resolve()), "description": cfg.description, "preset": _preset_of(cfg),
-            "model_sha256": _sha256((run / "model.zip").read_bytes()),
+            "model": model, "model_sha256": _sha256((run / model).read_bytes()),
             "run_git_commit": meta.get("git_commit"), "run_git_dirty": meta.get("git_dirty"),
             "fits_sha256": meta.get("fits_sha256"), "seed": meta.get("seed"),
             "timesteps": meta.get("timesteps_done"),
@@ -720,8 +737,11 @@ def _check(out: Path, actor: Actor, obs: np.ndarray, formats: tuple[str, ...]) -
     return worst
 
 
-def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS) -> dict[str, str]:
-    """Write the exported controller into `out` (new or empty); returns {file: sha256}."""
+def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS, *,
+               best: bool = False) -> dict[str, str]:
+    """Write the exported controller into `out` (new or empty); returns {file: sha256}. With
+    `best` the run's best_model.zip (the best of its evaluations during training) is exported
+    instead of model.zip."""
     from ..envs.env import MXSEnv
     from ..training.train import RunError, load_run_config
 
@@ -747,18 +767,19 @@ def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS) -> dict
         raise ExportError(f"{run / 'config.toml'}: a 6-DoF (MXS6-v0) run; export supports "
                           "MXS-v0 runs only")
     meta = _read_metadata(run)
-    actor = load_actor(run)
+    name = BEST_MODEL if best else MODEL
+    actor = load_actor(run, name)
     env_kwargs = cfg.env_kwargs()
     env = MXSEnv(**env_kwargs)
     layout = observation_layout(env_kwargs)
     _check_layout(env, layout)
     obs0, info = env.reset(seed=0)
     if layout and len(layout) != actor.sizes[0]:
-        raise ExportError(f"{run / 'model.zip'}: takes {actor.sizes[0]} observations but "
+        raise ExportError(f"{run / name}: takes {actor.sizes[0]} observations but "
                           f"{run / 'config.toml'} makes {len(layout)}")
     spec = build_spec(run, actor, cfg, layout,
                       {"elevator": float(info["elevator"]), "throttle": float(info["throttle"])},
-                      meta)
+                      meta, name)
     limits = {"control_period_s": spec["controller"]["control_period_s"],
               "rate_limit_rad_s": spec["controller"]["rate_limit_rad_s"],
               "elevator_limit_rad": spec["controller"]["elevator_limit_rad"],

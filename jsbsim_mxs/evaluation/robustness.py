@@ -46,6 +46,8 @@ from typing import Any
 
 import numpy as np
 
+from ..training import runs
+
 LADDER_FILE = Path(__file__).resolve().parent.parent / "data" / "ladder.toml"
 OUT_DIR = "robustness"
 BATCH = 50  # envs flown in lockstep at most (each holds a JSBSim instance)
@@ -230,10 +232,12 @@ def _stats(episodes: list[Episode]) -> dict[str, Any]:
 
 def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LADDER, *,
                episodes: int = 50, seed: int = 0, source: str = "default ladder",
-               progress: bool = True, exhaustive: bool = False
+               progress: bool = True, exhaustive: bool = False, best: bool = False
                ) -> tuple[dict[str, Any], list[Episode]]:
     """Fly the ladder; returns the robustness.json content and the episodes (nothing written).
-    ``exhaustive`` flies every episode of the levels without randomness too."""
+    ``exhaustive`` flies every episode of the levels without randomness too. With ``best`` the
+    run's best_model.zip flies instead of model.zip (the controller of a recipe that keeps its
+    best evaluated model)."""
     from ..training.train import RunError, load_run_config
     from .evaluate import load_model
     from .lockstep import DeterministicPolicy, PolicyError
@@ -246,11 +250,12 @@ def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LA
         raise LadderError(f"{source}: no levels")
     run = Path(run)
     cfg = load_run_config(run)
-    model = load_model(run)
+    name = runs.BEST_MODEL if best else runs.MODEL
+    model = load_model(run, name)
     try:
         policy = DeterministicPolicy(model)
     except PolicyError as exc:
-        raise RunError(f"{run / 'model.zip'}: {exc}") from None
+        raise RunError(f"{run / name}: {exc}") from None
     run_kwargs, env_class = cfg.env_kwargs(), cfg.env_class()
 
     pools: dict[str, list[Any]] = {}  # env kwargs -> envs: only the start noise differs
@@ -262,7 +267,7 @@ def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LA
         while len(envs) < n:
             envs.append(env_class(**kwargs))
         if envs[0].observation_space.shape != model.observation_space.shape:
-            raise RunError(f"{run / 'model.zip'}: observation has {model.observation_space.shape}"
+            raise RunError(f"{run / name}: observation has {model.observation_space.shape}"
                            f" elements but {run / 'config.toml'} makes "
                            f"{envs[0].observation_space.shape}: model and config do not belong "
                            "together")
@@ -309,7 +314,7 @@ def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LA
             out_levels.append({**lv.to_json(), "manoeuvres": per_m})
     finally:
         bar.close()
-    result = {"run": run.resolve().name, "model": "model.zip", "deterministic": True,
+    result = {"run": run.resolve().name, "model": name, "deterministic": True,
               "episodes": episodes, "seeds": [seeds[0], seeds[-1]], "levels_source": source,
               "manoeuvres": list(manoeuvres), "levels": out_levels}
     return result, flown
@@ -332,16 +337,23 @@ def _umask() -> int:
     return mask
 
 
+def out_dir(model: str) -> str:
+    """The folder of a run that holds the ladder flown by `model` (model.zip or best_model.zip)."""
+    return OUT_DIR + "_best" if model == runs.BEST_MODEL else OUT_DIR
+
+
 def write_outputs(run: str | os.PathLike[str], result: dict[str, Any],
                   episodes: Sequence[Episode]) -> Path:
-    """RUN/robustness/{robustness.json, robustness.csv, robustness.png}, each written to a temp
-    name and renamed once all three are ready."""
+    """RUN/robustness/{robustness.json, robustness.csv, robustness.png} (RUN/robustness_best/ for
+    best_model.zip), each written to a temp name and renamed once all three are ready."""
     from ..plots.robustness_plots import plot_ladder
 
-    folder = Path(run) / OUT_DIR
+    name = result.get("model", runs.MODEL)
+    folder = Path(run) / out_dir(name)
     first, last = result["seeds"]
-    png = plot_ladder(result, episodes, title=f"{result['run']}: {result['episodes']} seeded "
-                      f"episodes per level (seeds {first}–{last}), deterministic policy")
+    model = "" if name == runs.MODEL else f" ({name})"
+    png = plot_ladder(result, episodes, title=f"{result['run']}{model}: {result['episodes']} "
+                      f"seeded episodes per level (seeds {first}–{last}), deterministic policy")
     contents = {"robustness.json": (json.dumps(result, indent=2, sort_keys=True) + "\n").encode(),
                 "robustness.csv": episodes_csv(episodes).encode(), "robustness.png": png}
     folder.mkdir(exist_ok=True)
