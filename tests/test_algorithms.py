@@ -293,3 +293,63 @@ def test_schedule_pickled_under_the_old_module_name_loads():
     old = b"cjsbsim_mxs.algorithms\nLinearSchedule\n."
     assert pickle.loads(old) is algorithms.LinearSchedule
     assert algorithms.LinearSchedule.__module__ == "jsbsim_mxs.training.algorithms"
+
+
+# --- advantages normalised per manoeuvre ---------------------------------------------------
+def test_advantages_are_normalised_within_each_demanded_manoeuvre() -> None:
+    rng = np.random.default_rng(0)
+    n_steps, n_envs = 64, 2
+    which = rng.integers(0, 2, (n_steps, n_envs))
+    which[0, 0], which[1, 0] = 0, 1  # both manoeuvres are in the rollout
+    obs = rng.normal(size=(n_steps, n_envs, 9)).astype(np.float32)
+    obs[..., 7:] = np.eye(2)[which]
+    # A descent's crash-sized advantages beside a hover's small ones.
+    adv = np.where(which == 1, rng.normal(-300, 400, which.shape), rng.normal(2, 0.5, which.shape))
+    buffer = type("Buffer", (), {"observations": obs, "advantages": adv.astype(np.float32)})()
+    before = buffer.advantages.copy()
+    algorithms.normalize_advantages_per_manoeuvre(buffer, 2)
+    for m in (0, 1):
+        got, was = buffer.advantages[which == m], before[which == m]
+        assert got.mean() == pytest.approx(0, abs=1e-5) and got.std() == pytest.approx(1, 1e-4)
+        assert np.array_equal(np.argsort(got, kind="stable"), np.argsort(was, kind="stable"))
+    lone = type("Buffer", (), {"observations": obs[:1, :1], "advantages": adv[:1, :1].copy()})()
+    algorithms.normalize_advantages_per_manoeuvre(lone, 2)  # one step: nothing to scale by
+    assert lone.advantages.tolist() == [[0.0]]
+
+
+def test_per_manoeuvre_advantages_train_reproducibly_and_are_checked(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    calls = []
+    real = algorithms.normalize_advantages_per_manoeuvre
+
+    def spy(buffer, n):
+        calls.append((buffer.advantages.shape, n))
+        real(buffer, n)
+
+    monkeypatch.setattr(algorithms, "normalize_advantages_per_manoeuvre", spy)
+    args = ["--preset", "F", "--seed", "2", "--steps", "512", "--no-progress", "--no-eval",
+            "--set", "ppo.n_steps=256", "--set", "train.advantage_norm=per_manoeuvre"]
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["train", *args, "--out", str(a)]) == 0
+    assert calls == [((256, 1), 2)] * 2  # after each of the two rollouts
+    assert main(["train", *args, "--out", str(b)]) == 0
+    cfg = runs.load_config(a)
+    assert 'advantage_norm = "per_manoeuvre"' in (a / "config.toml").read_text()
+    assert cfg.algo_kwargs()["normalize_advantage"] is False
+    model_a, model_b = runs.load_model(a), runs.load_model(b)
+    assert model_a.normalize_advantage is False
+    for pa, pb in zip(model_a.policy.parameters(), model_b.policy.parameters(), strict=True):
+        assert np.array_equal(pa.detach().numpy(), pb.detach().numpy())
+    default = load_preset("F")
+    assert "advantage_norm" not in default.to_toml() and "normalize_advantage" not in \
+        default.algo_kwargs()
+    for override, match in (
+            ({}, "needs several manoeuvres"),
+            ({"env.manoeuvres": ["hover", "descent"], "train.algo": "SAC"}, "is for PPO"),
+            ({"env.manoeuvres": ["hover", "descent"], "ppo.normalize_advantage": True},
+             "replaces ppo.normalize_advantage"),
+            ({"env.manoeuvres": ["hover", "descent"], "normalize.obs": True},
+             "normalize.obs")):
+        with pytest.raises(ConfigError, match=match):
+            load_preset("A").with_overrides({"train.advantage_norm": "per_manoeuvre",
+                                             **override})

@@ -52,6 +52,29 @@ class LinearSchedule:
         return f"LinearSchedule({self.start!r})"
 
 
+def normalize_advantages_per_manoeuvre(buffer: Any, n_manoeuvres: int) -> None:
+    """Normalise a PPO rollout's advantages to mean 0, spread 1 within each demanded manoeuvre
+    (read from the one-hot, the last `n_manoeuvres` observation elements), in place, after the
+    returns are computed (they stay as they are: the value targets do not change).
+
+    SB3 normalises per minibatch across everything in it: with one network for a hover (terminal
+    reward 0..100) and a descent (-1000 when a limit breaks), the descent's spread sets the scale
+    and the hover's advantages shrink to almost nothing. A manoeuvre seen in a single step of the
+    rollout gets advantage 0 (no spread to normalise by)."""
+    import numpy as np
+
+    obs = np.asarray(buffer.observations)
+    which = np.argmax(obs[..., obs.shape[-1] - n_manoeuvres:], axis=-1)
+    adv = buffer.advantages
+    for m in range(n_manoeuvres):
+        sel = which == m
+        if sel.sum() > 1:
+            a = adv[sel]
+            adv[sel] = (a - a.mean()) / (a.std() + 1e-8)
+        else:
+            adv[sel] = 0.0
+
+
 class KeywordError(ValueError):
     """A keyword a config cannot pass to SB3; the message starts with the dotted key."""
 

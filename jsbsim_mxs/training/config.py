@@ -18,6 +18,9 @@ Gaussian noise on the [-1, 1] action. ``[policy]`` has ``depth``, ``width`` and 
 (``log_std_init``, ``ortho_init``, ...), checked the same way. Keywords that name Python objects
 (classes, schedules) and the ones the trainer sets itself (env, seed, device, ...) are refused;
 ``train.lr_schedule = "linear"`` makes the trainer's learning rate fall linearly to 0 over the run.
+``train.advantage_norm = "per_manoeuvre"`` (PPO, several manoeuvres) normalises each rollout's
+advantages within each demanded manoeuvre instead of SB3's per minibatch, so one manoeuvre's
+large rewards (a descent's -1000) do not drown another's small ones (a hover's 0..100).
 
 ``[normalize]`` switches SB3's ``VecNormalize`` on: ``obs`` and/or ``reward`` (both off by default;
 the table is written only when one is on), ``clip_obs``, ``clip_reward``, ``epsilon``. The
@@ -187,6 +190,9 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         # "linear": the learning rate falls from the trainer's learning_rate to 0 over the run
         # (rl-zoo3's lin_ schedules); written only when not "constant"
         "lr_schedule": ("constant", _choice("constant", "linear")),
+        # "per_manoeuvre": advantages normalised within each demanded manoeuvre of a rollout
+        # (PPO, several manoeuvres; jsbsim_mxs.training.algorithms); written only when set
+        "advantage_norm": ("minibatch", _choice("minibatch", "per_manoeuvre")),
         "timesteps": (500_000, _int(1)),
         "seed": (0, _int(0, 2**32 - 1)),  # numpy seeds are 0..2**32-1
         "n_envs": (1, _int(1)),
@@ -284,6 +290,11 @@ class RunConfig:
         """Whether training wraps the envs in a VecNormalize."""
         return bool(self.normalize["obs"] or self.normalize["reward"])
 
+    @property
+    def per_manoeuvre_advantages(self) -> bool:
+        """Whether PPO's advantages are normalised within each demanded manoeuvre."""
+        return self.train["advantage_norm"] == "per_manoeuvre"
+
     def env_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for ``gymnasium.make(self.env_id(), **kwargs)``."""
         return {k: v for k, v in _env_items(self.env) if k != "six_dof"}
@@ -321,6 +332,8 @@ class RunConfig:
             from .algorithms import LinearSchedule
 
             table["learning_rate"] = LinearSchedule(float(table["learning_rate"]))
+        if self.per_manoeuvre_advantages:  # the trainer normalises them, per manoeuvre
+            table["normalize_advantage"] = False
         return {**table,
                 "policy_kwargs": {"net_arch": net_arch, "activation_fn": activation, **extra}}
 
@@ -345,7 +358,8 @@ class RunConfig:
                 items: Any = _env_items(values)
             elif table == "train":
                 items = [(k, v) for k, v in values.items()
-                         if (k, v) not in (("algo", "PPO"), ("lr_schedule", "constant"))]
+                         if (k, v) not in (("algo", "PPO"), ("lr_schedule", "constant"),
+                                           ("advantage_norm", "minibatch"))]
             else:
                 items = values.items()
             if table == "ppo":  # the published keys, then any others in name order
@@ -448,6 +462,8 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     if env["manoeuvre"] is None and not env["manoeuvres"]:
         fail("env.manoeuvre (or a non-empty env.manoeuvres) is required")
     _resolve_manoeuvres(env, raw.get("env", {}), base, fail, folder)
+    if tables["train"]["advantage_norm"] == "per_manoeuvre":
+        _check_per_manoeuvre(tables, fail)
     # Caught here rather than at the first env reset, minutes into a run.
     speed, noise = env["airspeed"], env["airspeed_noise"]
     if env["start"] == "published" and speed not in PUBLISHED_AIRSPEEDS:
@@ -458,6 +474,21 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     if not AIRSPEED_RANGE[0] <= speed - noise <= speed + noise <= AIRSPEED_RANGE[1]:
         fail(f"env.airspeed_noise must keep airspeed within 10..25 m/s, got {speed:g} ± {noise:g}")
     return RunConfig(description, source=source, **tables)
+
+
+def _check_per_manoeuvre(tables: dict[str, dict[str, Any]], fail: Callable[[str], Any]) -> None:
+    """train.advantage_norm = "per_manoeuvre" reads the demanded manoeuvre from the raw one-hot
+    of PPO's rollout and replaces SB3's own normalisation."""
+    what = "train.advantage_norm = 'per_manoeuvre'"
+    if tables["train"]["algo"] != "PPO":
+        fail(f"{what} is for PPO; train.algo is {tables['train']['algo']!r}")
+    if len(tables["env"]["manoeuvres"]) < 2:
+        fail(f"{what} needs several manoeuvres (env.manoeuvres); this run flies one")
+    if "normalize_advantage" in tables["ppo"]:
+        fail(f"{what} replaces ppo.normalize_advantage; give one of them")
+    if tables["normalize"]["obs"]:
+        fail(f"{what} reads the one-hot from raw observations; it cannot be combined with "
+             "normalize.obs = true")
 
 
 def _resolve_trainer(tables: dict[str, dict[str, Any]], raw: Mapping[str, Any],

@@ -398,6 +398,13 @@ class _Session:
         elif time.monotonic() - self.last_beat > HEARTBEAT_S:
             self.update_meta()
 
+    def on_rollout_end(self, model: Any) -> None:
+        if self.cfg.per_manoeuvre_advantages:
+            from .algorithms import normalize_advantages_per_manoeuvre
+
+            normalize_advantages_per_manoeuvre(model.rollout_buffer,
+                                               len(self.cfg.env["manoeuvres"]))
+
     def on_step(self, model: Any, local: dict[str, Any]) -> bool:
         for info in local.get("infos", []):
             if "episode" in info:
@@ -438,6 +445,9 @@ def _hooks(session: _Session):
 
         def _on_rollout_start(self) -> None:
             session.on_rollout_start(self.model)
+
+        def _on_rollout_end(self) -> None:  # called after SB3 computed returns and advantages
+            session.on_rollout_end(self.model)
 
         def _on_step(self) -> bool:
             return session.on_step(self.model, self.locals)
