@@ -224,3 +224,30 @@ def test_export_best_exports_the_best_model(two_runs: tuple[Path, Path], tmp_pat
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "best_model.zip" in err, err
     assert not (tmp_path / "x").exists()
+
+
+def test_scan_checkpoints_flies_every_checkpoint_as_evaluate_does(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    spec = importlib.util.spec_from_file_location("scan_checkpoints",
+                                                  ROOT / "tools" / "scan_checkpoints.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    run = tmp_path / "E"
+    assert main(["train", "--preset", "E", "--seed", "2", "--out", str(run), "--no-progress",
+                 "--steps", "4096", "--checkpoint-every", "2048", "--no-eval"]) == 0
+    capsys.readouterr()
+    out_csv = tmp_path / "scan.csv"
+    assert tool.main([str(run), "--csv", str(out_csv)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    steps = [s for s, _ in runs.list_checkpoints(run)]
+    extra = ["best_model"] if (run / runs.BEST_MODEL).is_file() else []
+    assert [line.split()[1] for line in lines[:-1]] == [*map(str, steps), "model", *extra]
+    assert lines[-1].startswith("E: ") and f"of {len(steps)} checkpoints" in lines[-1]
+    import csv
+
+    with out_csv.open() as fh:
+        final = next(r for r in csv.DictReader(fh) if r["model"] == "model")
+    assert float(final["terminal_reward"]) == _terminal(run)
+    with pytest.raises(SystemExit) as exc:
+        tool.main([str(run), "--csv", str(out_csv)])  # an existing CSV is not overwritten
+    assert exc.value.code == 2 and "already exists" in capsys.readouterr().err
