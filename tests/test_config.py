@@ -179,6 +179,7 @@ def test_minimal_file_takes_defaults(tmp_path):
     assert cfg.train == {
         "algo": "PPO",
         "lr_schedule": "constant",
+        "advantage_norm": "minibatch",
         "timesteps": 500_000,
         "seed": 0,
         "n_envs": 1,
