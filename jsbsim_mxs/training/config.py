@@ -21,6 +21,10 @@ Gaussian noise on the [-1, 1] action. ``[policy]`` has ``depth``, ``width`` and 
 ``train.advantage_norm = "per_manoeuvre"`` (PPO, several manoeuvres) normalises each rollout's
 advantages within each demanded manoeuvre instead of SB3's per minibatch, so one manoeuvre's
 large rewards (a descent's -1000) do not drown another's small ones (a hover's 0..100).
+``train.reward_scale = [1.0, 0.01]`` multiplies the training rewards of each manoeuvre of
+``env.manoeuvres`` (in that order), so one value network fits both on a like scale; each
+manoeuvre's best flight is unchanged by it, and evaluations, logs and the monitor keep the true
+rewards.
 
 ``[normalize]`` switches SB3's ``VecNormalize`` on: ``obs`` and/or ``reward`` (both off by default;
 the table is written only when one is on), ``clip_obs``, ``clip_reward``, ``epsilon``. The
@@ -194,6 +198,11 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         # "per_manoeuvre": advantages normalised within each demanded manoeuvre of a rollout
         # (PPO, several manoeuvres; jsbsim_mxs.training.algorithms); written only when set
         "advantage_norm": ("minibatch", _choice("minibatch", "per_manoeuvre")),
+        # Training rewards multiplied per demanded manoeuvre (one factor each, in the order of
+        # env.manoeuvres); evaluations and logs keep the true rewards; written only when set
+        "reward_scale": ((), _Rule("a list of numbers > 0, one per manoeuvre",
+                                   lambda v: _seq(v) and all(_is_num(x) and x > 0 for x in v),
+                                   lambda v: tuple(float(x) for x in v))),
         "timesteps": (500_000, _int(1)),
         "seed": (0, _int(0, 2**32 - 1)),  # numpy seeds are 0..2**32-1
         "n_envs": (1, _int(1)),
@@ -360,7 +369,8 @@ class RunConfig:
             elif table == "train":
                 items = [(k, v) for k, v in values.items()
                          if (k, v) not in (("algo", "PPO"), ("lr_schedule", "constant"),
-                                           ("advantage_norm", "minibatch"))]
+                                           ("advantage_norm", "minibatch"),
+                                           ("reward_scale", ()))]
             else:
                 items = values.items()
             if table == "ppo":  # the published keys, then any others in name order
@@ -465,6 +475,10 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     _resolve_manoeuvres(env, raw.get("env", {}), base, fail, folder)
     if tables["train"]["advantage_norm"] == "per_manoeuvre":
         _check_per_manoeuvre(tables, fail)
+    scale = tables["train"]["reward_scale"]
+    if scale and len(scale) != len(env["manoeuvres"]):
+        fail(f"train.reward_scale needs one factor per manoeuvre of env.manoeuvres "
+             f"({len(env['manoeuvres'])}), got {len(scale)}")
     # Caught here rather than at the first env reset, minutes into a run.
     speed, noise = env["airspeed"], env["airspeed_noise"]
     if env["start"] == "published" and speed not in PUBLISHED_AIRSPEEDS:

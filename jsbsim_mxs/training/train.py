@@ -45,7 +45,7 @@ from typing import Any
 
 from ..files import make_folder, write_atomic
 from . import normalize, runs
-from .algorithms import OFF_POLICY, build_model, model_class
+from .algorithms import OFF_POLICY, build_model, model_class, scale_rewards
 from .config import RunConfig
 from .runs import RunError
 
@@ -150,6 +150,8 @@ def make_vec_env(cfg: RunConfig, seed: int | None, monitor_dir: Path | None = No
                               override_existing=not path.is_file())
             else:
                 env = Monitor(env)
+            if cfg.train["reward_scale"]:  # outside the Monitor: it logs the true rewards
+                env = scale_rewards(env, cfg.train["reward_scale"])
             if seed is not None:
                 env.reset(seed=seed + rank)
             return env
