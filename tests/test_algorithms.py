@@ -4,6 +4,7 @@ a few hundred steps (SAC, TD3) and a couple of PPO rollouts."""
 
 from __future__ import annotations
 
+import csv
 import inspect
 import pickle
 import shutil
@@ -14,6 +15,7 @@ import pytest
 
 from jsbsim_mxs.cli import main
 from jsbsim_mxs.training import algorithms, runs
+from jsbsim_mxs.training import train as train_mod
 from jsbsim_mxs.training.config import PUBLISHED_PRESETS, ConfigError, load_config, load_preset
 from jsbsim_mxs.training.normalize import VECNORMALIZE, NormalizedModel, read_member
 
@@ -353,3 +355,39 @@ def test_per_manoeuvre_advantages_train_reproducibly_and_are_checked(
         with pytest.raises(ConfigError, match=match):
             load_preset("A").with_overrides({"train.advantage_norm": "per_manoeuvre",
                                              **override})
+
+
+# --- training rewards scaled per manoeuvre -------------------------------------------------
+def test_reward_scale_scales_training_rewards_and_leaves_the_logs_true(tmp_path: Path) -> None:
+    cfg = load_preset("F").with_overrides({"train.reward_scale": [2.0, 0.01]})
+    venv = train_mod.make_vec_env(cfg, 0, tmp_path)
+    venv.reset()
+    total, ends = 0.0, []
+    while len(ends) < 4:  # hover, descent, hover, descent
+        _, reward, done, info = venv.step(np.array([[0.3, 0.6]], dtype=np.float32))
+        total += float(reward[0])
+        if done[0]:
+            ends.append((info[0]["manoeuvre"], total, info[0]["episode"]["r"]))
+            total = 0.0
+    venv.close()
+    assert [m for m, _, _ in ends] == ["hover", "descent"] * 2
+    for m, scaled, true in ends:
+        assert scaled == pytest.approx({"hover": 2.0, "descent": 0.01}[m] * true, rel=1e-5)
+    assert any(true == -1000.0 for m, _, true in ends if m == "descent")
+    lines = (tmp_path / "0.monitor.csv").read_text().splitlines()[1:]  # after the JSON header
+    logged = [float(row["r"]) for row in csv.DictReader(lines)]
+    assert logged == pytest.approx([t for _, _, t in ends], rel=1e-5)
+
+    run = tmp_path / "run"
+    assert main(["train", "--preset", "F", "--steps", "256", "--no-progress", "--no-eval",
+                 "--set", "ppo.n_steps=256", "--set", "train.reward_scale=[1.0, 0.5]",
+                 "--out", str(run)]) == 0
+    assert "reward_scale = [1.0, 0.5]" in (run / "config.toml").read_text()
+    assert runs.load_config(run).train["reward_scale"] == (1.0, 0.5)
+    assert "reward_scale" not in load_preset("F").to_toml()
+    for scale, match in (([1.0], "one factor per manoeuvre"), ([1.0, 0.0], "numbers > 0"),
+                         ("x", "a list of numbers")):
+        with pytest.raises(ConfigError, match=match):
+            load_preset("F").with_overrides({"train.reward_scale": scale})
+    with pytest.raises(ConfigError, match="several manoeuvres"):
+        load_preset("A").with_overrides({"train.reward_scale": [1.0]})

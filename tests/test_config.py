@@ -180,6 +180,7 @@ def test_minimal_file_takes_defaults(tmp_path):
         "algo": "PPO",
         "lr_schedule": "constant",
         "advantage_norm": "minibatch",
+        "reward_scale": (),
         "timesteps": 500_000,
         "seed": 0,
         "n_envs": 1,

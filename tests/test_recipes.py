@@ -120,6 +120,14 @@ def test_the_table_flies_every_run_in_the_published_conditions(
     alone = {line.split(" | ")[1]: line for line in capsys.readouterr().out.splitlines()
              if line.startswith("| climb")}
     assert alone == {k: v for k, v in rows.items() if k != "published"}
+    # A candidate that is not a recipe is named as such: the same rows under its label.
+    assert _tool().main(["--name", "E", "--preset", "E", "--recipe", str(randomised),
+                         "--label", "tried", "--figures", str(tmp_path / "fig3")]) == 0
+    out = capsys.readouterr().out
+    tried = {line.split(" | ")[1]: line for line in out.splitlines() if line.startswith("| climb")}
+    assert tried == {k.replace("recipe", "tried"): v.replace("| recipe", "| tried")
+                     for k, v in alone.items()}
+    assert "![Tried E: learning curves]" in out
 
 
 @pytest.mark.parametrize("case", ["markers", "not a run"])

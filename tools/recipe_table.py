@@ -92,7 +92,7 @@ def render(groups: dict[str, list[dict[str, Any]]]) -> str:
 
 
 def plot(name: str, recipe: list[dict[str, Any]], published_median: float | None,
-         path: Path) -> bool:
+         path: Path, label: str = "recipe") -> bool:
     """The recipe's evaluation curves: each seed, and their median where all seeds have one."""
     import matplotlib
 
@@ -122,8 +122,8 @@ def plot(name: str, recipe: list[dict[str, Any]], published_median: float | None
     ax_r.set_ylabel("terminal reward")
     ax_s.set_ylabel("success rate")
     ax_s.set_xlabel("training steps")
-    ax_r.set_title(f"Recipe {name}: evaluation during training, in the run's own conditions",
-                   fontsize=10)
+    ax_r.set_title(f"{label.capitalize()} {name}: evaluation during training, in the run's own "
+                   "conditions", fontsize=10)
     ax_r.legend(fontsize=7, ncol=2)
     for ax in (ax_r, ax_s):
         ax.grid(alpha=0.3)
@@ -162,6 +162,9 @@ def main(argv: list[str] | None = None) -> int:
                                     "(default: the first --published run's config)")
     p.add_argument("--recipe", nargs="+", type=Path, required=True,
                    help="run folders trained with the recipe")
+    p.add_argument("--label", default="recipe",
+                   help='what the --recipe runs are called in the rows and the figure, e.g. '
+                        '"tried" for a candidate that is not a recipe (default: recipe)')
     p.add_argument("--figures", type=Path, default=Path("docs/figures"))
     p.add_argument("--results", type=Path, help="splice the table into this markdown file")
     a = p.parse_args(argv)
@@ -176,18 +179,19 @@ def main(argv: list[str] | None = None) -> int:
         conds = conditions(load_preset(a.preset).env if a.preset
                            else runs.load_config(a.published[0]).env)
         groups = {"published": [fly(r, conds) for r in a.published]} if a.published else {}
-        groups["recipe"] = [fly(r, conds) for r in a.recipe]
+        groups[a.label] = [fly(r, conds) for r in a.recipe]
         if all((r / runs.BEST_MODEL).is_file() for r in a.recipe):
-            groups["recipe, best evaluated"] = [fly(r, conds, runs.BEST_MODEL)
-                                                for r in a.recipe]
+            groups[f"{a.label}, best evaluated"] = [fly(r, conds, runs.BEST_MODEL)
+                                                    for r in a.recipe]
     except (runs.RunError, ConfigError) as exc:
         fail(str(exc))
     table = render(groups)
     pub = [f["terminal"] for e in groups.get("published", []) for f in e["flights"].values()]
-    one = len(groups["recipe"][0]["flights"]) == 1
+    one = len(groups[a.label][0]["flights"]) == 1
     figure = a.figures / f"recipe_{a.name}.png"
-    if plot(a.name, groups["recipe"], statistics.median(pub) if pub and one else None, figure):
-        table += f"\n![Recipe {a.name}: learning curves](figures/{figure.name})\n"
+    if plot(a.name, groups[a.label], statistics.median(pub) if pub and one else None, figure,
+            a.label):
+        table += f"\n![{a.label.capitalize()} {a.name}: learning curves](figures/{figure.name})\n"
     print(table)
     if a.results is not None:
         splice(a.results, a.name, table)

@@ -476,6 +476,8 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     if tables["train"]["advantage_norm"] == "per_manoeuvre":
         _check_per_manoeuvre(tables, fail)
     scale = tables["train"]["reward_scale"]
+    if scale and not env["manoeuvres"]:
+        fail("train.reward_scale is for several manoeuvres (env.manoeuvres); this run flies one")
     if scale and len(scale) != len(env["manoeuvres"]):
         fail(f"train.reward_scale needs one factor per manoeuvre of env.manoeuvres "
              f"({len(env['manoeuvres'])}), got {len(scale)}")
