@@ -249,3 +249,15 @@ def test_same_seed_same_outputs_and_the_comparison_table(
     assert (tmp_path / "fig" / "robustness_t.png").stat().st_size > 20_000
     text = results.read_text()
     assert "old" not in text and text.endswith("tail\n") and "fig/robustness_t.png" in text
+    # --best reads (or flies) robustness_best/, from best_model.zip; robustness/ is left alone.
+    shutil.copyfile(other / "model.zip", other / "best_model.zip")
+    kept = {p.name: p.read_bytes() for p in (other / "robustness").iterdir()}
+    assert tool.main(["--name", "b", "--group", "other", str(other), "--episodes",
+                      str(EPISODES), "--seed", str(SEED), "--levels", str(ladder), "--best",
+                      "--figures", str(tmp_path / "fig")]) == 0
+    best_md = capsys.readouterr().out
+    assert {p.name: p.read_bytes() for p in (other / "robustness").iterdir()} == kept
+    flown_best = json.loads((other / "robustness_best" / "robustness.json").read_text())
+    assert flown_best["model"] == "best_model.zip"
+    assert next(s for s in best_md.splitlines() if s.startswith("| calm |")) == \
+        "| calm | " + " | ".join(line.split(" | ")[1:3]) + " |"

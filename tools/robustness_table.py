@@ -1,16 +1,17 @@
 """Compare groups of runs over the robustness ladder: a markdown table and a figure for RESULTS.md.
 
 Each group is a label and its run folders (one per seed). Every run's robustness/robustness.json
-is read; a run without one, or with one flown over other episodes, seed or levels than asked, is
-flown first (`jsbsim-mxs robustness`). For each manoeuvre and level the table gives, per group,
-the success rate and the median terminal reward, each the median over the group's runs with the
-lowest and highest run in brackets; the figure (docs/figures/robustness_<NAME>.png) shows the
-same with one dot per run. Usage:
+(with --best, robustness_best/: its best_model.zip, the controller of a recipe that keeps its
+best evaluated model) is read; a run without one, or with one flown over other episodes, seed or
+levels than asked, is flown first (`jsbsim-mxs robustness [--best]`). For each manoeuvre and
+level the table gives, per group, the success rate and the median terminal reward, each the
+median over the group's runs with the lowest and highest run in brackets; the figure
+(docs/figures/robustness_<NAME>.png) shows the same with one dot per run. Usage:
 
     python tools/robustness_table.py --name descent \\
         --group nominal runs/paper/A-s0 runs/paper/A-s1 runs/paper/A-s2 \\
         --group randomised runs/wind/A-wind-s0 runs/wind/A-wind-s1 runs/wind/A-wind-s2 \\
-        [--episodes 50] [--seed 0] [--levels FILE] [--figures docs/figures] \\
+        [--episodes 50] [--seed 0] [--levels FILE] [--best] [--figures docs/figures] \\
         [--results docs/RESULTS.md]
 
 The table is printed; with --results it also replaces the part of that file between
@@ -34,6 +35,7 @@ from jsbsim_mxs.cli import main as cli
 from jsbsim_mxs.evaluation import robustness
 from jsbsim_mxs.files import between_markers, write_atomic
 from jsbsim_mxs.plots.robustness_plots import plot_comparison
+from jsbsim_mxs.training import runs as run_folders
 
 
 class ToolError(Exception):
@@ -51,8 +53,9 @@ def _matches(result: Any, levels: tuple[robustness.Level, ...], episodes: int,
 
 
 def load_or_fly(run: Path, levels: tuple[robustness.Level, ...], episodes: int, seed: int,
-                levels_file: str | None) -> dict[str, Any]:
-    path = run / robustness.OUT_DIR / "robustness.json"
+                levels_file: str | None, best: bool = False) -> dict[str, Any]:
+    model = run_folders.BEST_MODEL if best else run_folders.MODEL
+    path = run / robustness.out_dir(model) / "robustness.json"
     try:
         result = json.loads(path.read_text())
     except (OSError, ValueError):
@@ -62,6 +65,8 @@ def load_or_fly(run: Path, levels: tuple[robustness.Level, ...], episodes: int, 
         args = ["robustness", str(run), "--episodes", str(episodes), "--seed", str(seed)]
         if levels_file:
             args += ["--levels", levels_file]
+        if best:
+            args.append("--best")
         with contextlib.redirect_stdout(sys.stderr):  # stdout carries the table only
             code = cli(args)
         if code != 0:
@@ -116,6 +121,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--levels", help="ladder TOML (default: the built-in ladder)")
+    ap.add_argument("--best", action="store_true",
+                    help="each run's best_model.zip (robustness_best/) instead of model.zip")
     ap.add_argument("--figures", default="docs/figures")
     ap.add_argument("--results", help="markdown file whose robustness:NAME markers get the table")
     args = ap.parse_args(argv)
@@ -133,8 +140,9 @@ def main(argv: list[str] | None = None) -> int:
             spec[label] = [Path(r) for r in runs]
         levels = (robustness.load_levels(args.levels) if args.levels
                   else robustness.DEFAULT_LADDER)
-        groups = {label: [load_or_fly(r, levels, args.episodes, args.seed, args.levels)
-                          for r in runs] for label, runs in spec.items()}
+        groups = {label: [load_or_fly(r, levels, args.episodes, args.seed, args.levels,
+                                      args.best) for r in runs]
+                  for label, runs in spec.items()}
         figure = Path(args.figures) / f"robustness_{args.name}.png"
         rel = os.path.relpath(figure, Path(args.results).parent) if args.results else str(figure)
         md = table(groups, args.episodes, rel)
