@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import inspect
+import json
 import pickle
 import shutil
 from pathlib import Path
@@ -391,3 +392,67 @@ def test_reward_scale_scales_training_rewards_and_leaves_the_logs_true(tmp_path:
             load_preset("F").with_overrides({"train.reward_scale": scale})
     with pytest.raises(ConfigError, match="several manoeuvres"):
         load_preset("A").with_overrides({"train.reward_scale": [1.0]})
+
+
+def test_per_manoeuvre_reward_scale_divides_by_the_spread_of_past_returns(
+        tmp_path: Path) -> None:
+    from jsbsim_mxs.training import rewardscale
+
+    cfg = load_preset("F").with_overrides({"train.reward_scale": "per_manoeuvre"})
+    assert 'reward_scale = "per_manoeuvre"' in cfg.to_toml()
+    venv = train_mod.make_vec_env(cfg, 0, tmp_path)
+    venv.reset()
+    rng = np.random.default_rng(1)
+    total, ends = 0.0, []
+    while len(ends) < 8:  # varied actions: returns that differ, crashes among them
+        action = np.array([[rng.uniform(-1, 1), rng.uniform(0, 1)]], dtype=np.float32)
+        _, reward, done, info = venv.step(action)
+        total += float(reward[0])
+        if done[0]:
+            ends.append((info[0]["manoeuvre"], total, info[0]["episode"]["r"]))
+            total = 0.0
+    past: dict[str, list[float]] = {"hover": [], "descent": []}
+    for m, scaled, true in ends:
+        spread = max(float(np.std(past[m])), 1.0) if len(past[m]) >= 2 else 1.0
+        assert scaled == pytest.approx(true / spread, rel=1e-5, abs=1e-9)
+        past[m].append(true)
+    assert max(float(np.std(v)) for v in past.values()) > 1.0  # some episodes were scaled
+    # Saved with the RNG states (through JSON, as in a checkpoint) and put back into fresh envs.
+    state = json.loads(json.dumps(train_mod.rng_state(_Holder(venv))))
+    assert state["reward_scale"][0]["hover"][0] == 4
+    fresh = train_mod.make_vec_env(cfg, 0)
+    assert train_mod.restore_rng(fresh, state) == []
+    assert fresh.get_attr("norm_state") == venv.get_attr("norm_state")
+    plain = train_mod.make_vec_env(load_preset("F"), 0)
+    assert "reward_scale" not in train_mod.rng_state(_Holder(plain))
+    assert train_mod.restore_rng(plain, state) == [
+        "the checkpoint has reward-scale statistics but this run does not use them"]
+    for v in (venv, fresh, plain):
+        v.close()
+    assert rewardscale.MIN_SPREAD == 1.0
+
+
+def test_per_manoeuvre_reward_scale_trains_and_resumes_with_its_statistics(
+        tmp_path: Path) -> None:
+    run = tmp_path / "F"
+    assert main(["train", "--preset", "F", "--steps", "512", "--checkpoint-every", "256",
+                 "--no-progress", "--no-eval", "--set", "ppo.n_steps=256",
+                 "--set", 'train.reward_scale="per_manoeuvre"', "--out", str(run)]) == 0
+    saved = runs.read_state(run / "checkpoints" / "ckpt_512_steps.zip")["reward_scale"][0]
+    assert sum(n for n, _, _ in saved.values()) >= 2  # finished episodes were counted
+    assert main(["train", "--resume", str(run), "--steps", "768", "--no-progress",
+                 "--no-eval"]) == 0
+    later = runs.read_state(run / "checkpoints" / "ckpt_768_steps.zip")["reward_scale"][0]
+    assert sum(n for n, _, _ in later.values()) > sum(n for n, _, _ in saved.values())
+
+
+class _Holder:
+    """What rng_state needs of a model."""
+
+    num_timesteps = 0
+
+    def __init__(self, venv: object) -> None:
+        self.venv = venv
+
+    def get_env(self) -> object:
+        return self.venv

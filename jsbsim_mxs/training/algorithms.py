@@ -75,25 +75,6 @@ def normalize_advantages_per_manoeuvre(buffer: Any, n_manoeuvres: int) -> None:
             adv[sel] = 0.0
 
 
-def scale_rewards(env: Any, scale: tuple[float, ...]) -> Any:
-    """`env` with its training rewards multiplied per demanded manoeuvre (`train.reward_scale`,
-    one factor per manoeuvre in the env's order).
-
-    Each manoeuvre is its own episode and the one-hot says which, so a positive factor leaves
-    every manoeuvre's best flight as it was; what it changes is the scale one value network
-    fits (a descent's -1000 against a hover's 0..5 before it first hovers)."""
-    import gymnasium as gym
-
-    factors = dict(zip(env.unwrapped.manoeuvre_names, scale, strict=True))
-
-    class ScaledReward(gym.Wrapper):
-        def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-            obs, reward, terminated, truncated, info = self.env.step(action)
-            return obs, reward * factors[info["manoeuvre"]], terminated, truncated, info
-
-    return ScaledReward(env)
-
-
 class KeywordError(ValueError):
     """A keyword a config cannot pass to SB3; the message starts with the dotted key."""
 

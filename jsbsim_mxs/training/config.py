@@ -22,9 +22,10 @@ Gaussian noise on the [-1, 1] action. ``[policy]`` has ``depth``, ``width`` and 
 advantages within each demanded manoeuvre instead of SB3's per minibatch, so one manoeuvre's
 large rewards (a descent's -1000) do not drown another's small ones (a hover's 0..100).
 ``train.reward_scale = [1.0, 0.01]`` multiplies the training rewards of each manoeuvre of
-``env.manoeuvres`` (in that order), so one value network fits both on a like scale; each
-manoeuvre's best flight is unchanged by it, and evaluations, logs and the monitor keep the true
-rewards.
+``env.manoeuvres`` (in that order), so one value network fits both on a like scale; with
+``"per_manoeuvre"`` each manoeuvre's rewards are divided by the spread of its episode returns so
+far (``jsbsim_mxs.training.rewardscale``). Each manoeuvre's best flight is unchanged by it, and
+evaluations, logs and the monitor keep the true rewards.
 
 ``[normalize]`` switches SB3's ``VecNormalize`` on: ``obs`` and/or ``reward`` (both off by default;
 the table is written only when one is on), ``clip_obs``, ``clip_reward``, ``epsilon``. The
@@ -200,9 +201,13 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         "advantage_norm": ("minibatch", _choice("minibatch", "per_manoeuvre")),
         # Training rewards multiplied per demanded manoeuvre (one factor each, in the order of
         # env.manoeuvres); evaluations and logs keep the true rewards; written only when set
-        "reward_scale": ((), _Rule("a list of numbers > 0, one per manoeuvre",
-                                   lambda v: _seq(v) and all(_is_num(x) and x > 0 for x in v),
-                                   lambda v: tuple(float(x) for x in v))),
+        # (or "per_manoeuvre": divided by the spread of its episode returns so far;
+        # jsbsim_mxs.training.rewardscale)
+        "reward_scale": ((), _Rule(
+            "'per_manoeuvre' or a list of numbers > 0, one per manoeuvre",
+            lambda v: v == "per_manoeuvre" or (
+                _seq(v) and all(_is_num(x) and x > 0 for x in v)),
+            lambda v: v if isinstance(v, str) else tuple(float(x) for x in v))),
         "timesteps": (500_000, _int(1)),
         "seed": (0, _int(0, 2**32 - 1)),  # numpy seeds are 0..2**32-1
         "n_envs": (1, _int(1)),
@@ -478,7 +483,7 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     scale = tables["train"]["reward_scale"]
     if scale and not env["manoeuvres"]:
         fail("train.reward_scale is for several manoeuvres (env.manoeuvres); this run flies one")
-    if scale and len(scale) != len(env["manoeuvres"]):
+    if scale and not isinstance(scale, str) and len(scale) != len(env["manoeuvres"]):
         fail(f"train.reward_scale needs one factor per manoeuvre of env.manoeuvres "
              f"({len(env['manoeuvres'])}), got {len(scale)}")
     # Caught here rather than at the first env reset, minutes into a run.

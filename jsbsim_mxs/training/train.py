@@ -44,8 +44,8 @@ from pathlib import Path
 from typing import Any
 
 from ..files import make_folder, write_atomic
-from . import normalize, runs
-from .algorithms import OFF_POLICY, build_model, model_class, scale_rewards
+from . import normalize, rewardscale, runs
+from .algorithms import OFF_POLICY, build_model, model_class
 from .config import RunConfig
 from .runs import RunError
 
@@ -151,7 +151,7 @@ def make_vec_env(cfg: RunConfig, seed: int | None, monitor_dir: Path | None = No
             else:
                 env = Monitor(env)
             if cfg.train["reward_scale"]:  # outside the Monitor: it logs the true rewards
-                env = scale_rewards(env, cfg.train["reward_scale"])
+                env = rewardscale.scale_rewards(env, cfg.train["reward_scale"])
             if seed is not None:
                 env.reset(seed=seed + rank)
             return env
@@ -198,14 +198,15 @@ def _inner(venv: Any) -> Any:
 
 # --- RNG states -------------------------------------------------------------------------------
 def rng_state(model: Any) -> dict[str, Any]:
-    """Every generator training draws from: torch, numpy's global, Python's, each env's."""
+    """Every generator training draws from: torch, numpy's global, Python's, each env's; and
+    the envs' reward-scale statistics with `train.reward_scale = "per_manoeuvre"`."""
     import numpy as np
     import torch
 
     name, keys, pos, has_gauss, cached = np.random.get_state()
     version, internal, gauss_next = random.getstate()
     envs = [g.bit_generator.state for g in model.get_env().get_attr("np_random")]
-    return {
+    state = {
         "format": 1, "num_timesteps": int(model.num_timesteps),
         "torch": base64.b64encode(torch.get_rng_state().numpy().tobytes()).decode("ascii"),
         "numpy": {"name": name, "keys": keys.tolist(), "pos": int(pos),
@@ -213,6 +214,10 @@ def rng_state(model: Any) -> dict[str, Any]:
         "python": {"version": version, "internal": list(internal), "gauss_next": gauss_next},
         "envs": envs,
     }
+    norms = rewardscale.norm_states(model.get_env())
+    if norms is not None:
+        state["reward_scale"] = norms
+    return state
 
 
 def restore_rng(venv: Any, state: dict[str, Any]) -> list[str]:
@@ -228,6 +233,8 @@ def restore_rng(venv: Any, state: dict[str, Any]) -> list[str]:
                          n["has_gauss"], n["cached_gaussian"]))
     p = state["python"]
     random.setstate((p["version"], tuple(p["internal"]), p["gauss_next"]))
+    if "reward_scale" in state:
+        notes += rewardscale.restore_norm_states(venv, state["reward_scale"])
     envs = state.get("envs", [])
     if len(envs) != venv.num_envs:
         notes.append(f"the checkpoint has {len(envs)} env generator(s) for {venv.num_envs} "
