@@ -187,18 +187,21 @@ def ray_here():
 def swept(ray_here: None, tmp_path_factory: pytest.TempPathFactory
           ) -> tuple[Path, Path, dict[str, str]]:
     """The sweep of two configurations x two seeds, on 2 CPUs: Ctrl-C once two trials train,
-    then the same command again, which resumes those and starts the other two. Returns the
-    sweep file, its folder and each trial's state after the Ctrl-C."""
+    then the same command again, which resumes those and starts the rest. Returns the sweep
+    file, its folder and the state after the Ctrl-C of each trial that was training at it (on
+    a loaded machine a trial may already have finished before the second one started)."""
     tmp = tmp_path_factory.mktemp("sweep")
     path = _write(tmp, TINY.format(steps=STEPS, every=1024))
     out = tmp / "out"
+    at_ctrl_c: list[str] = []
 
     def ctrl_c_once_two_trials_train() -> None:
         deadline = time.monotonic() + 900  # a loaded machine starts workers slowly
         while time.monotonic() < deadline:
-            running = [m for m in (out / "trials").glob("*/metadata.json")
+            running = [m.parent.name for m in (out / "trials").glob("*/metadata.json")
                        if '"running"' in m.read_text()]
             if len(running) == 2:
+                at_ctrl_c.extend(running)
                 break
             time.sleep(0.1)
         os.kill(os.getpid(), signal.SIGINT)  # as Ctrl-C in the terminal: the driver only
@@ -209,15 +212,18 @@ def swept(ray_here: None, tmp_path_factory: pytest.TempPathFactory
         assert main(["sweep", str(path), "--out", str(out), "--cpus", "2"]) == 130
     assert "run the same command again" in err.getvalue()
     states = {t.name: trial_state(t) for t in (out / "trials").iterdir()}
+    assert len(at_ctrl_c) == 2 and len(states) < 4, (at_ctrl_c, states)  # some never started
+    for name in set(states) - set(at_ctrl_c):  # ended before the Ctrl-C
+        assert states[name] == FINISHED, (name, states)
     assert main(["sweep", str(path), "--out", str(out), "--cpus", "2"]) == 0
-    return path, out, states
+    return path, out, {name: states[name] for name in at_ctrl_c}
 
 
 @needs_ray
 def test_ctrl_c_checkpoints_the_running_trials(swept: tuple[Path, Path, dict[str, str]]
                                                ) -> None:
     _, out, states = swept
-    assert len(states) == 2 and FINISHED not in states.values(), states  # two never started
+    assert len(states) == 2 and FINISHED not in states.values(), states
     for name, state in states.items():
         # stopped by the sweep, not killed: the metadata says so, and the resume used it
         meta = json.loads((out / "trials" / name / "metadata.json").read_text())
