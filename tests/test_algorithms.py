@@ -319,6 +319,19 @@ def test_advantages_are_normalised_within_each_demanded_manoeuvre() -> None:
     algorithms.normalize_advantages_per_manoeuvre(lone, 2)  # one step: nothing to scale by
     assert lone.advantages.tolist() == [[0.0]]
 
+    # With normalize.obs the buffer holds what VecNormalize made of each step: its running
+    # statistics updated with the step, then (x - mean) / sqrt(var + eps), clipped at 10.
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+    rms, normalised_obs = RunningMeanStd(shape=(9,)), np.empty_like(obs)
+    for t in range(n_steps):
+        rms.update(obs[t])
+        normalised_obs[t] = np.clip((obs[t] - rms.mean) / np.sqrt(rms.var + 1e-8), -10, 10)
+    normalised = type("Buffer", (), {"observations": normalised_obs,
+                                     "advantages": before.copy()})()
+    algorithms.normalize_advantages_per_manoeuvre(normalised, 2)
+    np.testing.assert_array_equal(normalised.advantages, buffer.advantages)
+
 
 def test_per_manoeuvre_advantages_train_reproducibly_and_are_checked(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -326,7 +339,9 @@ def test_per_manoeuvre_advantages_train_reproducibly_and_are_checked(
     real = algorithms.normalize_advantages_per_manoeuvre
 
     def spy(buffer, n):
-        calls.append((buffer.advantages.shape, n))
+        hot = buffer.observations[..., -n:]
+        assert ((hot > 0).sum(-1) == 1).all()  # raw or normalised: one element > 0 a step
+        calls.append((buffer.advantages.shape, n, bool(np.isin(hot, (0, 1)).all())))
         real(buffer, n)
 
     monkeypatch.setattr(algorithms, "normalize_advantages_per_manoeuvre", spy)
@@ -334,7 +349,7 @@ def test_per_manoeuvre_advantages_train_reproducibly_and_are_checked(
             "--set", "ppo.n_steps=256", "--set", "train.advantage_norm=per_manoeuvre"]
     a, b = tmp_path / "a", tmp_path / "b"
     assert main(["train", *args, "--out", str(a)]) == 0
-    assert calls == [((256, 1), 2)] * 2  # after each of the two rollouts
+    assert calls == [((256, 1), 2, True)] * 2  # after each of the two rollouts, raw one-hot
     assert main(["train", *args, "--out", str(b)]) == 0
     cfg = runs.load_config(a)
     assert 'advantage_norm = "per_manoeuvre"' in (a / "config.toml").read_text()
@@ -343,6 +358,11 @@ def test_per_manoeuvre_advantages_train_reproducibly_and_are_checked(
     assert model_a.normalize_advantage is False
     for pa, pb in zip(model_a.policy.parameters(), model_b.policy.parameters(), strict=True):
         assert np.array_equal(pa.detach().numpy(), pb.detach().numpy())
+    calls.clear()
+    c = tmp_path / "c"
+    assert main(["train", *args, "--set", "normalize.obs=true", "--out", str(c)]) == 0
+    assert calls == [((256, 1), 2, False)] * 2  # normalised, yet one element > 0 a step
+    assert runs.load_config(c).normalized
     default = load_preset("F")
     assert "advantage_norm" not in default.to_toml() and "normalize_advantage" not in \
         default.algo_kwargs()
@@ -350,9 +370,7 @@ def test_per_manoeuvre_advantages_train_reproducibly_and_are_checked(
             ({}, "needs several manoeuvres"),
             ({"env.manoeuvres": ["hover", "descent"], "train.algo": "SAC"}, "is for PPO"),
             ({"env.manoeuvres": ["hover", "descent"], "ppo.normalize_advantage": True},
-             "replaces ppo.normalize_advantage"),
-            ({"env.manoeuvres": ["hover", "descent"], "normalize.obs": True},
-             "normalize.obs")):
+             "replaces ppo.normalize_advantage")):
         with pytest.raises(ConfigError, match=match):
             load_preset("A").with_overrides({"train.advantage_norm": "per_manoeuvre",
                                              **override})

@@ -57,6 +57,11 @@ def normalize_advantages_per_manoeuvre(buffer: Any, n_manoeuvres: int) -> None:
     (read from the one-hot, the last `n_manoeuvres` observation elements), in place, after the
     returns are computed (they stay as they are: the value targets do not change).
 
+    With `normalize.obs` the buffer holds normalised observations, and the largest element still
+    names the manoeuvre: VecNormalize maps each element x to (x - mean) / scale, clipped
+    symmetrically, and the running mean of a one-hot element lies in [0, 1) (its prior of 0
+    keeps it below 1), so the demanded element comes out positive and the others at most 0.
+
     SB3 normalises per minibatch across everything in it: with one network for a hover (terminal
     reward 0..100) and a descent (-1000 when a limit breaks), the descent's spread sets the scale
     and the hover's advantages shrink to almost nothing. A manoeuvre seen in a single step of the

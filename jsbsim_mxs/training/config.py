@@ -499,8 +499,8 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
 
 
 def _check_per_manoeuvre(tables: dict[str, dict[str, Any]], fail: Callable[[str], Any]) -> None:
-    """train.advantage_norm = "per_manoeuvre" reads the demanded manoeuvre from the raw one-hot
-    of PPO's rollout and replaces SB3's own normalisation."""
+    """train.advantage_norm = "per_manoeuvre" reads the demanded manoeuvre from the one-hot of
+    PPO's rollout and replaces SB3's own normalisation."""
     what = "train.advantage_norm = 'per_manoeuvre'"
     if tables["train"]["algo"] != "PPO":
         fail(f"{what} is for PPO; train.algo is {tables['train']['algo']!r}")
@@ -508,9 +508,6 @@ def _check_per_manoeuvre(tables: dict[str, dict[str, Any]], fail: Callable[[str]
         fail(f"{what} needs several manoeuvres (env.manoeuvres); this run flies one")
     if "normalize_advantage" in tables["ppo"]:
         fail(f"{what} replaces ppo.normalize_advantage; give one of them")
-    if tables["normalize"]["obs"]:
-        fail(f"{what} reads the one-hot from raw observations; it cannot be combined with "
-             "normalize.obs = true")
 
 
 def _resolve_trainer(tables: dict[str, dict[str, Any]], raw: Mapping[str, Any],
