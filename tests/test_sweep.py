@@ -285,3 +285,28 @@ def test_shipped_recipe_sweeps_keep_the_task_and_the_budget() -> None:
         for trial in sweep.trials():
             assert trial.config.env == published.env  # the rewards are the task
             assert trial.config.train["timesteps"] <= 2 * published.train["timesteps"]
+
+
+def test_learning_curves_leave_out_a_run_that_has_not_evaluated(tmp_path: Path) -> None:
+    """A sweep over F and G stopped before G's first evaluation draws F's panel alone, with no
+    warning (an empty G panel once asked matplotlib for a legend of nothing)."""
+    import warnings
+
+    import matplotlib.image
+
+    from jsbsim_mxs.tune.sweep_report import Group, TrialResult, plot_curves
+
+    sweep = load_sweep(_write(tmp_path, 'presets = ["F", "G"]\nseeds = 2\n'))
+    curve = [{"timesteps": 25_000 * i, "terminal_reward": float(i), "success": 0.5}
+             for i in (1, 2, 3)]
+    gs = [Group("F", "c1", {}, [TrialResult(f"F-c1-s{s}", "F", "c1", s, {}, FINISHED,
+                                            curve=curve) for s in (0, 1)]),
+          Group("G", "c2", {}, [TrialResult("G-c2-s0", "G", "c2", 0, {}, INTERRUPTED)])]
+    path = tmp_path / "curves.png"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert plot_curves(sweep, gs, path)
+    one_panel = matplotlib.image.imread(path).shape[0]
+    assert plot_curves(sweep, [gs[0], Group("G", "c2", {}, gs[0].trials)], path)
+    assert matplotlib.image.imread(path).shape[0] > 1.8 * one_panel  # two panels when both have
+    assert not plot_curves(sweep, gs[1:], path)  # nothing evaluated: no figure

@@ -218,11 +218,12 @@ def _save(fig: Any, path: Path) -> None:
 
 
 def plot_curves(sweep: Sweep, gs: list[Group], path: Path) -> bool:
-    """The evaluation metric against steps per configuration: median and quartiles over seeds."""
+    """The evaluation metric against steps per configuration: median and quartiles over seeds;
+    one panel per base run that has evaluated at least once."""
     from matplotlib.figure import Figure
 
-    labels = sorted({g.label for g in gs})
-    if not any(t.curve for g in gs for t in g.trials):
+    labels = sorted({g.label for g in gs if any(t.curve for t in g.trials)})
+    if not labels:
         return False
     fig = Figure(figsize=(8, 3.6 * len(labels)), layout="constrained")
     axes = fig.subplots(len(labels), 1, squeeze=False)[:, 0]
