@@ -133,6 +133,7 @@ _ALGORITHMS = {
     "stable_baselines3.common.policies": "PPO",  # or A2C: decided by the saved settings
     "stable_baselines3.sac.policies": "SAC",
     "stable_baselines3.td3.policies": "TD3",
+    "jsbsim_mxs.training.critics": "PPO",  # policy.critic = "per_manoeuvre": SB3's actor
 }
 _KNOWN_OTHERS = {"stable_baselines3.dqn.policies": "DQN"}
 

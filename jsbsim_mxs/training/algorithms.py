@@ -206,13 +206,15 @@ def defaults(algo: str) -> dict[str, Any]:
 
 def build_model(algo: str, venv: Any, kwargs: dict[str, Any], *, seed: int,
                 tensorboard_log: str) -> Any:
-    """The SB3 model of a new run: MlpPolicy on the CPU, ``kwargs`` from the config."""
+    """The SB3 model of a new run on the CPU, ``kwargs`` from the config; the policy is
+    ``kwargs["policy"]`` if given (a class), else MlpPolicy."""
     kwargs = dict(kwargs)
+    policy = kwargs.pop("policy", "MlpPolicy")
     if NOISE_KEY in kwargs:
         import numpy as np
         from stable_baselines3.common.noise import NormalActionNoise
 
         n = int(np.prod(venv.action_space.shape))
         kwargs[NOISE_KEY] = NormalActionNoise(np.zeros(n), kwargs[NOISE_KEY] * np.ones(n))
-    return model_class(algo)("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
+    return model_class(algo)(policy, venv, seed=seed, device="cpu", verbose=0,
                              tensorboard_log=tensorboard_log, **kwargs)

@@ -25,7 +25,9 @@ large rewards (a descent's -1000) do not drown another's small ones (a hover's 0
 ``env.manoeuvres`` (in that order), so one value network fits both on a like scale; with
 ``"per_manoeuvre"`` each manoeuvre's rewards are divided by the spread of its episode returns so
 far (``jsbsim_mxs.training.rewardscale``). Each manoeuvre's best flight is unchanged by it, and
-evaluations, logs and the monitor keep the true rewards.
+evaluations, logs and the monitor keep the true rewards. ``policy.critic = "per_manoeuvre"`` (PPO,
+several manoeuvres) gives each manoeuvre a value network of its own
+(``jsbsim_mxs.training.critics``).
 
 ``[normalize]`` switches SB3's ``VecNormalize`` on: ``obs`` and/or ``reward`` (both off by default;
 the table is written only when one is on), ``clip_obs``, ``clip_reward``, ``epsilon``. The
@@ -176,6 +178,9 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         "depth": (2, _int(1)),
         "width": (64, _int(1)),
         "activation": ("tanh", _choice("tanh", "relu")),
+        # "per_manoeuvre": one value network per demanded manoeuvre (PPO, several manoeuvres;
+        # jsbsim_mxs.training.critics); written only when set
+        "critic": ("shared", _choice("shared", "per_manoeuvre")),
     },
     "ppo": {  # SB3 2.x defaults
         "learning_rate": (3e-4, _POSITIVE),
@@ -333,8 +338,8 @@ class RunConfig:
         return self.env_class()(**{**self.env_kwargs(), **overrides})
 
     def algo_kwargs(self) -> dict[str, Any]:
-        """The trainer's constructor keywords; policy ("MlpPolicy"), env, seed, device and
-        verbose are left out (``algorithms.build_model`` adds them)."""
+        """The trainer's constructor keywords; env, seed, device and verbose are left out, and
+        the policy unless it is not "MlpPolicy" (``algorithms.build_model`` adds them)."""
         import torch  # heavy: only the trainer needs it
 
         activation = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[self.policy["activation"]]
@@ -349,8 +354,13 @@ class RunConfig:
             table["learning_rate"] = LinearSchedule(float(table["learning_rate"]))
         if self.per_manoeuvre_advantages:  # the trainer normalises them, per manoeuvre
             table["normalize_advantage"] = False
-        return {**table,
-                "policy_kwargs": {"net_arch": net_arch, "activation_fn": activation, **extra}}
+        policy_kwargs = {"net_arch": net_arch, "activation_fn": activation, **extra}
+        if self.policy["critic"] == "per_manoeuvre":
+            from .critics import PerManoeuvreCriticPolicy
+
+            table["policy"] = PerManoeuvreCriticPolicy
+            policy_kwargs["n_manoeuvres"] = len(self.env["manoeuvres"])
+        return {**table, "policy_kwargs": policy_kwargs}
 
     def ppo_kwargs(self) -> dict[str, Any]:
         """PPO constructor keywords (a PPO run's ``algo_kwargs``)."""
@@ -382,7 +392,8 @@ class RunConfig:
                 items = [*((k, values[k]) for k in _SCHEMA["ppo"]),
                          *sorted((k, v) for k, v in values.items() if k not in _SCHEMA["ppo"])]
             if table == "policy":
-                items = [*((k, values[k]) for k in _SCHEMA["policy"]),
+                items = [*((k, values[k]) for k in _SCHEMA["policy"]
+                           if (k, values[k]) != ("critic", "shared")),
                          *sorted((k, v) for k, v in values.items()
                                  if k not in _SCHEMA["policy"])]
             lines += ["", f"[{table}]", *(f"{key} = {_toml(value)}" for key, value in items)]
@@ -480,6 +491,12 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     _resolve_manoeuvres(env, raw.get("env", {}), base, fail, folder)
     if tables["train"]["advantage_norm"] == "per_manoeuvre":
         _check_per_manoeuvre(tables, fail)
+    if tables["policy"]["critic"] == "per_manoeuvre":
+        what = "policy.critic = 'per_manoeuvre'"
+        if tables["train"]["algo"] != "PPO":
+            fail(f"{what} is for PPO; train.algo is {tables['train']['algo']!r}")
+        if len(env["manoeuvres"]) < 2:
+            fail(f"{what} needs several manoeuvres (env.manoeuvres); this run flies one")
     scale = tables["train"]["reward_scale"]
     if scale and not env["manoeuvres"]:
         fail("train.reward_scale is for several manoeuvres (env.manoeuvres); this run flies one")
