@@ -259,3 +259,29 @@ def test_scan_checkpoints_flies_every_checkpoint_as_evaluate_does(
     with pytest.raises(SystemExit) as exc:
         tool.main([str(run), "--csv", str(out_csv)])  # an existing CSV is not overwritten
     assert exc.value.code == 2 and "already exists" in capsys.readouterr().err
+
+
+def test_eval_history_counts_each_manoeuvre_and_both_at_once(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    spec = importlib.util.spec_from_file_location("eval_history",
+                                                  ROOT / "tools" / "eval_history.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    run = tmp_path / "F-x-s0"
+    run.mkdir()
+    head = ("session,timesteps,manoeuvre,episodes,success_rate,terminal_reward_mean,"
+            "terminal_reward_std,episode_reward_mean,steps_mean,end_reasons,best\n")
+    rows = [(1, 100, "hover", 0.0, 1.5), (1, 100, "descent", 1.0, 9.0), (1, 100, "all", 0.5, 5.2),
+            (1, 200, "hover", 1.0, 80.0), (1, 200, "descent", 0.0, -1000.0),
+            (1, 300, "hover", 0.0, 2.0), (1, 300, "descent", 1.0, 7.0),
+            # the 300-step evaluation again, after a resume: counted once, as its latest row
+            (2, 300, "hover", 1.0, 60.0), (2, 300, "descent", 1.0, 7.5)]
+    (run / "evaluations.csv").write_text(head + "".join(
+        f"{s},{t},{m},1,{r},{v},0,{v},100,x=1,0\n" for s, t, m, r, v in rows))
+    assert tool.main([str(run)]) == 0
+    got = [line.split(" | ") for line in capsys.readouterr().out.splitlines()[2:]]
+    assert [g[1:8] for g in got] == [
+        ["descent", "3", "2", "100", "300", "9.0", "1"],
+        ["hover", "3", "2", "200", "300", "80.0", "1"]]
+    assert tool.main([str(tmp_path / "none")]) == 2
+    assert "no evaluations.csv" in capsys.readouterr().err
