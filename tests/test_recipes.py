@@ -52,6 +52,22 @@ def test_the_recipe_sweeps_keep_the_task_and_at_most_twice_the_budget() -> None:
             assert trial.config.train["timesteps"] <= 2 * pub.train["timesteps"], f.name
 
 
+@pytest.mark.parametrize("published", sorted(RECIPES))
+def test_a_recipe_preset_is_what_a_recipe_sweep_trained(published: str) -> None:
+    """The tables in RESULTS.md are a sweep's trials: the preset must train exactly those."""
+    from jsbsim_mxs.tune.sweep import load_sweep
+
+    preset = load_preset(RECIPES[published][0])
+    found = []
+    for f in sorted((ROOT / "jsbsim_mxs" / "sweeps" / "recipes").glob("*.toml")):
+        for trial in load_sweep(f).trials():
+            cfg = preset.with_overrides({"train.seed": trial.seed})
+            if all(getattr(cfg, t) == getattr(trial.config, t)
+                   for t in ("env", "policy", "ppo", "train", "normalize")):
+                found.append((f.name, trial.seed))
+    assert found, f"no sweep file in sweeps/recipes trains {RECIPES[published][0]}"
+
+
 @pytest.fixture(scope="module")
 def two_runs(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     root = tmp_path_factory.mktemp("recipes")
