@@ -111,6 +111,8 @@ class Outcome:
 
     ``terms`` names the parts of the reward (shown in ``info["terms"]`` and the evaluation
     summary). ``success`` is meaningful on the terminating step only (False on every other).
+    ``missed``: on a terminating step that broke no limit but did not succeed, which part of the
+    success test failed, in a few words ("dropped 6.2 m < 10 m"); None otherwise.
     """
 
     reward: float
@@ -118,6 +120,7 @@ class Outcome:
     reason: str | None
     terms: dict[str, float]
     success: bool = False
+    missed: str | None = None
 
 
 class ManoeuvreError(ValueError):

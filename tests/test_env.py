@@ -359,6 +359,18 @@ def test_info_keys():
     assert info["steps"] == 1 and isinstance(info["terms"], dict)
 
 
+def test_a_level_descent_ends_at_x_lim_saying_it_did_not_drop():
+    env = make()
+    env.reset(seed=0)
+    done, info = False, {}
+    while not done:
+        _, _, terminated, truncated, info = env.step(trim_action())
+        assert info["missed"] is None or terminated
+        done = terminated or truncated
+    assert info["end_reason"] == "x_lim" and not info["success"]
+    assert info["missed"].startswith("dropped ") and info["missed"].endswith(" m < 10 m")
+
+
 # ------------------------------------------------------------------ several manoeuvres
 
 

@@ -119,7 +119,10 @@ def test_the_table_flies_every_run_in_the_published_conditions(
     assert (still["steps_mean"], still["episode_reward_mean"]) != (
         own["steps_mean"], own["episode_reward_mean"])
     calm = still["terminal_reward_mean"]
-    assert f"| 1: {calm:.2f}" in rows["recipe"]
+    # a failure says why: what failed in the success test, else how the flight ended
+    why = " ✓" if still["success_rate"] == 1.0 else \
+        f" ({next(iter(still['missed']), None) or next(iter(still['end_reasons']))})"
+    assert f"| 1: {calm:.2f}{why} |" in rows["recipe"]
     best = _flight(randomised, runs.BEST_MODEL, wind={}, wind_randomisation={},
                    airspeed_noise=0.0, alpha_noise=0.0)["terminal_reward_mean"]
     assert f"| 1: {best:.2f}" in rows["recipe, best evaluated"]

@@ -295,3 +295,26 @@ def test_turnaround_and_climb_success():
     assert not Climb().step(st(x=31.0, z=-14.9)).success
     out = Climb().step(st(x=12.0, z=-20.0, u=6.0))
     assert out.reason == "u_below_7" and not out.success
+
+
+def test_a_failed_success_test_says_which_part_failed():
+    def missed(m, **kw):
+        return m.step(st(**kw)).missed
+
+    assert missed(Descent(), x=31.0, z=6.2) == "dropped 6.2 m < 10 m"
+    assert missed(Descent(), x=31.0, z=12.0, speed=24.0) == "speed 1.60x start > 1.5x"
+    assert missed(Descent(), x=31.0, z=4.0, speed=24.0) == \
+        "dropped 4.0 m < 10 m; speed 1.60x start > 1.5x"
+    assert missed(Descent(), x=31.0, z=10.0, speed=22.5) is None  # succeeded
+    assert missed(Descent(), x=31.0, z=20.0, u=30.0, speed=30.0) is None  # a limit broke
+    assert missed(Descent(), x=12.0, z=12.0) is None  # still flying
+    hover = dict(theta=1.5, u=0.5, w=0.5, q=0.0, n=250)
+    assert missed(Hover(), **{**hover, "theta": math.radians(65.0)}) == \
+        "pitch 65 deg outside 70..110"
+    assert missed(Hover(), **{**hover, "u": 2.4, "w": -1.8, "q": 1.5}) == \
+        "speed 3.0 > 2 m/s; pitch rate 1.50 > 1 rad/s"
+    assert missed(Hover(), **hover) is None
+    assert missed(Hover(), **{**hover, "n": 249, "theta": 0.0}) is None  # still flying
+    assert missed(Climb(), x=31.0, z=-12.3) == "climbed 12.3 m < 15 m"
+    assert missed(Climb(), x=12.0, z=-20.0, u=6.0) is None  # the speed limit broke
+    assert missed(Turnaround(), x=-0.1, n=400) is None

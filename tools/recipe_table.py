@@ -10,7 +10,8 @@ from each run's metadata.json; the curves from the recipe runs' evaluations.csv 
 during training, in the run's own conditions).
 
 Prints a markdown table (per manoeuvre and settings: seeds, steps, successes, terminal reward
-median, quartiles and best, wall time median, then each seed's terminal reward; the recipe twice
+median, quartiles and best, wall time median, then each seed's terminal reward, marked ✓ or
+followed by why it failed: what failed in the success test, or the broken limit; the recipe twice
 when every recipe run has a best_model.zip: its final model.zip, and the model that did best in
 the evaluation during training, which for a run without start noise is this very flight) and draws
 docs/figures/recipe_NAME.png. With --results the table replaces the part of that file between
@@ -56,7 +57,7 @@ def fly(run: Path, conds: dict[str, Any], model: str = runs.MODEL) -> dict[str, 
     cfg = runs.load_config(run).with_overrides(conds, source="the published conditions")
     result = evaluate_policy(runs.load_model(run, model), cfg.make_env(), episodes=1, seed=0)
     flights = {m: {"success": r["success_rate"] == 1.0, "terminal": r["terminal_reward_mean"],
-                   "end": next(iter(r["end_reasons"]))}
+                   "end": next(iter(r["end_reasons"])), "missed": next(iter(r["missed"]), None)}
                for m, r in result.items() if m != "all"}
     return {"run": run, "seed": int(meta["seed"]), "steps": int(meta["timesteps_done"]),
             "wall_min": float(meta["wall_time_s"]) / 60.0, "flights": flights}
@@ -69,6 +70,13 @@ def _q(xs: list[float]) -> str:
     return f"{q1:.2f} – {q3:.2f}"
 
 
+def _why(entry: dict[str, Any], manoeuvre: str) -> str:
+    """' ✓' for a success, else why not: what failed in the success test, or how it ended."""
+    f = entry["flights"][manoeuvre]
+    why = " ✓" if f["success"] else f" ({f.get('missed') or f['end']})"
+    return why.replace("|", "\\|")  # a user's manoeuvre may write one; it would split the cell
+
+
 def render(groups: dict[str, list[dict[str, Any]]]) -> str:
     lines = ["| manoeuvre | settings | seeds | steps | success | terminal reward: median | "
              "quartiles | best | wall time (median) | per seed (✓ success) |",
@@ -79,8 +87,8 @@ def render(groups: dict[str, list[dict[str, Any]]]) -> str:
             entries = sorted(entries, key=lambda e: e["seed"])
             rewards = [e["flights"][m]["terminal"] for e in entries]
             wins = sum(e["flights"][m]["success"] for e in entries)
-            seeds = ", ".join(f"{e['seed']}: {e['flights'][m]['terminal']:.2f}"
-                              f"{' ✓' if e['flights'][m]['success'] else ''}" for e in entries)
+            seeds = ", ".join(f"{e['seed']}: {e['flights'][m]['terminal']:.2f}{_why(e, m)}"
+                              for e in entries)
             steps = sorted({e["steps"] for e in entries})
             wall = statistics.median(e["wall_min"] for e in entries)
             lines.append(

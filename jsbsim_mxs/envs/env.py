@@ -66,7 +66,9 @@ ground); the descent's energy ratio `k` reads airspeed (see `jsbsim_mxs.envs.rew
 `alpha`, `airspeed`, `pitch`, `elevator`, `throttle`, `manoeuvre`, `steps`, `terms` (the
 reward's terms), `end_reason` (None while flying, else why it ended), `diverged` and `success`
 (False while flying; at the end, whether the manoeuvre was done, as `jsbsim_mxs.envs.rewards` and
-MANOEUVRES.md "Success" define it; a cut or diverged episode never succeeds) and `wind` (the
+MANOEUVRES.md "Success" define it; a cut or diverged episode never succeeds), `missed` (at an
+end that broke no limit yet did not succeed, which part of the success test failed, e.g.
+"dropped 6.2 m < 10 m"; else None) and `wind` (the
 total wind (north, down) in m/s at the aircraft); the reset's info also has `wind_spec`, the
 episode's wind as a spec.
 
@@ -286,14 +288,15 @@ class MXSEnv(gym.Env):
 
     def _info(self, s: list[float], terms: dict[str, float], reason: str | None,
               diverged: bool, airspeed: float | None = None,
-              pitch: float | None = None, success: bool = False) -> dict[str, Any]:
+              pitch: float | None = None, success: bool = False,
+              missed: str | None = None) -> dict[str, Any]:
         sim = self.sim
         return {"alpha": sim.alpha, "airspeed": sim.airspeed if airspeed is None else airspeed,
                 "pitch": sim.pitch if pitch is None else pitch,
                 "elevator": self._elevator, "throttle": self._throttle,
                 "manoeuvre": self._current, "steps": self._steps, "terms": terms,
                 "end_reason": reason, "diverged": diverged, "success": success,
-                "wind": sim.wind_now()}
+                "missed": missed, "wind": sim.wind_now()}
 
     def _start(self, options: dict[str, Any]) -> Start:
         if "state" in options:
@@ -425,7 +428,8 @@ class MXSEnv(gym.Env):
         # _observe builds a new array each step, so no copy is needed.
         return (self._obs, float(out.reward), bool(out.terminated), truncated,
                 self._info(s, out.terms, reason, False, airspeed, pitch,
-                           out.success and out.terminated))
+                           out.success and out.terminated,
+                           out.missed if out.terminated else None))
 
     def render(self) -> str | np.ndarray | None:
         if self.render_mode is None:

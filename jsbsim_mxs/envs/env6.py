@@ -131,8 +131,9 @@ class MXS6Env(MXSEnv):
 
     def _info(self, s: list[float], terms: dict[str, float], reason: str | None,
               diverged: bool, airspeed: float | None = None,
-              pitch: float | None = None, success: bool = False) -> dict[str, Any]:
-        info = super()._info(s, terms, reason, diverged, airspeed, pitch, success)
+              pitch: float | None = None, success: bool = False,
+              missed: str | None = None) -> dict[str, Any]:
+        info = super()._info(s, terms, reason, diverged, airspeed, pitch, success, missed)
         info.update(aileron=self._aileron, rudder=self._rudder, beta=self.sim.beta,
                     bank=self.sim.bank)
         return info
@@ -176,7 +177,8 @@ class MXS6Env(MXSEnv):
             self._history.append((float(s[0]), float(s[2])))
         return (self._obs, float(out.reward), bool(out.terminated), truncated,
                 self._info(s, out.terms, reason, False, airspeed, pitch,
-                           out.success and out.terminated))
+                           out.success and out.terminated,
+                           out.missed if out.terminated else None))
 
     def render(self) -> str | np.ndarray | None:
         text = super().render()

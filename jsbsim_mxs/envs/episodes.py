@@ -62,7 +62,7 @@ def fly_episode(model: Any, env: Any, *, seed: int | None = 0, deterministic: bo
     summary = {
         "manoeuvre": info["manoeuvre"], "steps": n, "end_reason": info["end_reason"],
         "terminated": bool(terminated), "diverged": bool(info["diverged"]),
-        "success": bool(info.get("success", False)),
+        "success": bool(info.get("success", False)), "missed": info.get("missed"),
         "terms": {k: float(v) for k, v in info.get("terms", {}).items()},  # the reward's terms
         "terminal_reward": float(reward), "episode_reward": float(total),
         "final_state": {**last,
@@ -93,16 +93,20 @@ def score_episode(policy: Any, env: Any, *, seed: int, options: dict[str, Any] |
         n += 1
         done = terminated or truncated
     return {"manoeuvre": info["manoeuvre"], "steps": n, "end_reason": info["end_reason"],
-            "success": bool(info.get("success", False)), "terminal_reward": float(reward),
-            "episode_reward": float(total)}
+            "success": bool(info.get("success", False)), "missed": info.get("missed"),
+            "terminal_reward": float(reward), "episode_reward": float(total)}
 
 
 def aggregate(episodes: list[dict[str, Any]]) -> dict[str, Any]:
-    """Success rate, terminal and episode reward, and the fraction ending by each reason."""
+    """Success rate, terminal and episode reward, the fraction ending by each reason, and of
+    the episodes that broke no limit yet failed the success test, the fraction by what failed."""
     terminal = np.array([e["terminal_reward"] for e in episodes], dtype=float)
     reasons: dict[str, float] = {}
+    missed: dict[str, float] = {}
     for e in episodes:
         reasons[str(e["end_reason"])] = reasons.get(str(e["end_reason"]), 0.0) + 1.0
+        if e.get("missed"):
+            missed[e["missed"]] = missed.get(e["missed"], 0.0) + 1.0
     n = len(episodes)
     return {
         "episodes": n,
@@ -112,6 +116,7 @@ def aggregate(episodes: list[dict[str, Any]]) -> dict[str, Any]:
         "episode_reward_mean": float(np.mean([e["episode_reward"] for e in episodes])),
         "steps_mean": float(np.mean([e["steps"] for e in episodes])),
         "end_reasons": {k: v / n for k, v in sorted(reasons.items())},
+        "missed": {k: v / n for k, v in sorted(missed.items())},
     }
 
 

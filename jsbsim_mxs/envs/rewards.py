@@ -91,6 +91,11 @@ CLIMB_MIN_GAIN = 15.0  # m
 _PITCH_M270 = math.radians(-270.0)
 
 
+def _missed(*checks: tuple[bool, str]) -> str | None:
+    """The failed parts of a success test, joined; None when every part passed."""
+    return "; ".join(text for failed, text in checks if failed) or None
+
+
 @_register_builtin
 @dataclass(frozen=True)
 class Descent(Manoeuvre):
@@ -146,6 +151,11 @@ class Descent(Manoeuvre):
                 / (k * (1.0 + self.w_climb * (z_max - s.z)))
             )
             success = s.z >= DESCENT_MIN_DROP and k <= DESCENT_MAX_K
+            missed = _missed((s.z < DESCENT_MIN_DROP, f"dropped {s.z:.1f} m < "
+                                                      f"{DESCENT_MIN_DROP:g} m"),
+                             (k > DESCENT_MAX_K, f"speed {math.sqrt(k):.2f}x start > "
+                                                 f"{math.sqrt(DESCENT_MAX_K):g}x"))
+            return Outcome(terms["end"] + waypoint, True, reason, terms, success, missed)
         return Outcome(terms["end"] + waypoint, reason is not None, reason, terms, success)
 
 
@@ -177,9 +187,14 @@ class Hover(Manoeuvre):
                 / (1.0 + abs(s.w))
             )
             lo, hi = HOVER_PITCH_RANGE
-            success = (lo <= s.theta <= hi and math.hypot(s.u, s.w) <= HOVER_MAX_SPEED
-                       and abs(s.q) <= HOVER_MAX_RATE)
-            return Outcome(r, True, "hover_time", {"end": r}, success)
+            speed = math.hypot(s.u, s.w)
+            missed = _missed(
+                (not lo <= s.theta <= hi, f"pitch {math.degrees(s.theta):.0f} deg outside "
+                                          f"{math.degrees(lo):.0f}..{math.degrees(hi):.0f}"),
+                (speed > HOVER_MAX_SPEED, f"speed {speed:.1f} > {HOVER_MAX_SPEED:g} m/s"),
+                (abs(s.q) > HOVER_MAX_RATE,
+                 f"pitch rate {abs(s.q):.2f} > {HOVER_MAX_RATE:g} rad/s"))
+            return Outcome(r, True, "hover_time", {"end": r}, missed is None, missed)
         return Outcome(0.0, False, None, {"end": 0.0})
 
 
@@ -209,7 +224,9 @@ class Climb(Manoeuvre):
         # Reaching x_lim wins over a low speed on the same step.
         if s.x > self.x_lim:
             r = -s.z + 10.0 * (1.0 - self.w_theta * abs(s.theta))
-            return Outcome(r, True, "x_lim", {"end": r}, -s.z >= CLIMB_MIN_GAIN)
+            missed = _missed((-s.z < CLIMB_MIN_GAIN,
+                              f"climbed {-s.z:.1f} m < {CLIMB_MIN_GAIN:g} m"))
+            return Outcome(r, True, "x_lim", {"end": r}, missed is None, missed)
         if s.u_air < 7.0:
             return Outcome(-100.0, True, "u_below_7", {"end": -100.0})
         return Outcome(0.0, False, None, {"end": 0.0})
