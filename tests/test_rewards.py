@@ -305,6 +305,7 @@ def test_a_failed_success_test_says_which_part_failed():
     assert missed(Descent(), x=31.0, z=12.0, speed=24.0) == "speed 1.60x start > 1.5x"
     assert missed(Descent(), x=31.0, z=4.0, speed=24.0) == \
         "dropped 4.0 m < 10 m; speed 1.60x start > 1.5x"
+    assert missed(Descent(), x=31.0, z=-3.5) == "climbed 3.5 m, no 10 m drop"
     assert missed(Descent(), x=31.0, z=10.0, speed=22.5) is None  # succeeded
     assert missed(Descent(), x=31.0, z=20.0, u=30.0, speed=30.0) is None  # a limit broke
     assert missed(Descent(), x=12.0, z=12.0) is None  # still flying

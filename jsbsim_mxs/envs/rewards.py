@@ -151,8 +151,9 @@ class Descent(Manoeuvre):
                 / (k * (1.0 + self.w_climb * (z_max - s.z)))
             )
             success = s.z >= DESCENT_MIN_DROP and k <= DESCENT_MAX_K
-            missed = _missed((s.z < DESCENT_MIN_DROP, f"dropped {s.z:.1f} m < "
-                                                      f"{DESCENT_MIN_DROP:g} m"),
+            drop = (f"dropped {s.z:.1f} m < {DESCENT_MIN_DROP:g} m" if s.z >= 0 else
+                    f"climbed {-s.z:.1f} m, no {DESCENT_MIN_DROP:g} m drop")
+            missed = _missed((s.z < DESCENT_MIN_DROP, drop),
                              (k > DESCENT_MAX_K, f"speed {math.sqrt(k):.2f}x start > "
                                                  f"{math.sqrt(DESCENT_MAX_K):g}x"))
             return Outcome(terms["end"] + waypoint, True, reason, terms, success, missed)
