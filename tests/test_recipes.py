@@ -16,9 +16,8 @@ from jsbsim_mxs.training.config import MANOEUVRE_KEYS, RECIPES, load_preset
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _tool():
-    spec = importlib.util.spec_from_file_location("recipe_table",
-                                                  ROOT / "tools" / "recipe_table.py")
+def _tool(name: str = "recipe_table"):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
     return tool
@@ -255,10 +254,7 @@ def test_export_best_exports_the_best_model(two_runs: tuple[Path, Path], tmp_pat
 
 def test_scan_checkpoints_flies_every_checkpoint_as_evaluate_does(
         tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    spec = importlib.util.spec_from_file_location("scan_checkpoints",
-                                                  ROOT / "tools" / "scan_checkpoints.py")
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    tool = _tool("scan_checkpoints")
     run = tmp_path / "E"
     assert main(["train", "--preset", "E", "--seed", "2", "--out", str(run), "--no-progress",
                  "--steps", "4096", "--checkpoint-every", "2048", "--no-eval"]) == 0
@@ -282,10 +278,7 @@ def test_scan_checkpoints_flies_every_checkpoint_as_evaluate_does(
 
 def test_eval_history_counts_each_manoeuvre_and_both_at_once(
         tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    spec = importlib.util.spec_from_file_location("eval_history",
-                                                  ROOT / "tools" / "eval_history.py")
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    tool = _tool("eval_history")
     run = tmp_path / "F-x-s0"
     run.mkdir()
     head = ("session,timesteps,manoeuvre,episodes,success_rate,terminal_reward_mean,"
