@@ -7,6 +7,7 @@ returned observations only to check the environment's terminal values against MA
 from __future__ import annotations
 
 import math
+import re
 import warnings
 
 import gymnasium as gym
@@ -368,7 +369,9 @@ def test_a_level_descent_ends_at_x_lim_saying_it_did_not_drop():
         assert info["missed"] is None or terminated
         done = terminated or truncated
     assert info["end_reason"] == "x_lim" and not info["success"]
-    assert info["missed"].startswith("dropped ") and info["missed"].endswith(" m < 10 m")
+    # level at trim it ends a little above the start, so it says it climbed
+    assert re.fullmatch(r"(dropped \d+\.\d m < 10 m|climbed \d+\.\d m, no 10 m drop)",
+                        info["missed"]), info["missed"]
 
 
 # ------------------------------------------------------------------ several manoeuvres
