@@ -140,7 +140,7 @@ class Descent(Manoeuvre):
             reason = "pitch_above_89"
         elif s.theta < _PITCH_M270:
             reason = "pitch_below_-270"
-        success = False
+        success, missed = False, None
         if reason is not None:
             terms["end"] = -1000.0
         elif s.x > self.x_lim:
@@ -156,8 +156,7 @@ class Descent(Manoeuvre):
             missed = _missed((s.z < DESCENT_MIN_DROP, drop),
                              (k > DESCENT_MAX_K, f"speed {math.sqrt(k):.2f}x start > "
                                                  f"{math.sqrt(DESCENT_MAX_K):g}x"))
-            return Outcome(terms["end"] + waypoint, True, reason, terms, success, missed)
-        return Outcome(terms["end"] + waypoint, reason is not None, reason, terms, success)
+        return Outcome(terms["end"] + waypoint, reason is not None, reason, terms, success, missed)
 
 
 _HOVER_THETA_LO = math.radians(85.0)

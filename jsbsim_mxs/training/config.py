@@ -490,13 +490,12 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
         fail("env.manoeuvre (or a non-empty env.manoeuvres) is required")
     _resolve_manoeuvres(env, raw.get("env", {}), base, fail, folder)
     if tables["train"]["advantage_norm"] == "per_manoeuvre":
-        _check_per_manoeuvre(tables, fail)
+        _check_per_manoeuvre(tables, fail, "train.advantage_norm = 'per_manoeuvre'")
+        if "normalize_advantage" in tables["ppo"]:
+            fail("train.advantage_norm = 'per_manoeuvre' replaces ppo.normalize_advantage; "
+                 "give one of them")
     if tables["policy"]["critic"] == "per_manoeuvre":
-        what = "policy.critic = 'per_manoeuvre'"
-        if tables["train"]["algo"] != "PPO":
-            fail(f"{what} is for PPO; train.algo is {tables['train']['algo']!r}")
-        if len(env["manoeuvres"]) < 2:
-            fail(f"{what} needs several manoeuvres (env.manoeuvres); this run flies one")
+        _check_per_manoeuvre(tables, fail, "policy.critic = 'per_manoeuvre'")
     scale = tables["train"]["reward_scale"]
     if scale and not env["manoeuvres"]:
         fail("train.reward_scale is for several manoeuvres (env.manoeuvres); this run flies one")
@@ -515,16 +514,14 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     return RunConfig(description, source=source, **tables)
 
 
-def _check_per_manoeuvre(tables: dict[str, dict[str, Any]], fail: Callable[[str], Any]) -> None:
-    """train.advantage_norm = "per_manoeuvre" reads the demanded manoeuvre from the one-hot of
-    PPO's rollout and replaces SB3's own normalisation."""
-    what = "train.advantage_norm = 'per_manoeuvre'"
+def _check_per_manoeuvre(tables: dict[str, dict[str, Any]], fail: Callable[[str], Any],
+                         what: str) -> None:
+    """A setting ``what`` that works per demanded manoeuvre (advantages, critics) reads it from
+    the one-hot of PPO's rollout: PPO and several manoeuvres only."""
     if tables["train"]["algo"] != "PPO":
         fail(f"{what} is for PPO; train.algo is {tables['train']['algo']!r}")
     if len(tables["env"]["manoeuvres"]) < 2:
         fail(f"{what} needs several manoeuvres (env.manoeuvres); this run flies one")
-    if "normalize_advantage" in tables["ppo"]:
-        fail(f"{what} replaces ppo.normalize_advantage; give one of them")
 
 
 def _resolve_trainer(tables: dict[str, dict[str, Any]], raw: Mapping[str, Any],
