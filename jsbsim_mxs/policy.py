@@ -145,6 +145,8 @@ class NumpyPolicy(Policy):
             self._layers = [(np.ascontiguousarray(arrays[f"w{i}"].T.astype(np.float32)),
                              arrays[f"b{i}"].astype(np.float32)) for i in range(n)]
             self._activation = str(arrays["activation"])
+            # >1: an output layer per manoeuvre, chosen by the input's one-hot (policy.json)
+            self._heads = int(arrays["heads"]) if "heads" in arrays else 1
             self._tanh_out = str(arrays["output"]) == "tanh"
             self._low = arrays["action_low"].astype(np.float32)
             self._high = arrays["action_high"].astype(np.float32)
@@ -154,9 +156,11 @@ class NumpyPolicy(Policy):
                               arrays["obs_std"].astype(np.float64), float(arrays["obs_clip"]))
         except (KeyError, ValueError, OSError, zipfile.BadZipFile) as exc:
             raise PolicyError(f"{path}: not an exported policy ({type(exc).__name__})") from None
-        if (self._activation not in ("tanh", "relu") or not n
-                or self._layers[0][0].shape[0] != self.n_obs
-                or self._layers[-1][0].shape[1] != self.n_act):
+        widths = [w.shape for w, _ in self._layers]
+        if (self._activation not in ("tanh", "relu") or not n or self._heads < 1
+                or self._heads > self.n_obs or widths[0][0] != self.n_obs
+                or widths[-1][1] != self.n_act
+                or (n > 1 and widths[-1][0] != self._heads * widths[-2][1])):
             raise PolicyError(f"{path}: network does not match policy.json")
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
@@ -166,7 +170,13 @@ class NumpyPolicy(Policy):
             x = np.clip((x - mean) / std, -clip, clip).astype(np.float32)
         relu = self._activation == "relu"
         last = len(self._layers) - 1
+        if self._heads > 1:  # each row's demanded manoeuvre: the largest of the one-hot
+            demanded = x[:, -self._heads:].argmax(axis=1)
         for i, (w, b) in enumerate(self._layers):
+            if i == last and self._heads > 1:  # the latent into the demanded one's slot
+                gated = np.zeros((x.shape[0], self._heads, x.shape[1]), np.float32)
+                gated[np.arange(x.shape[0]), demanded] = x
+                x = gated.reshape(x.shape[0], -1)
             x = x @ w + b
             if i < last:
                 x = np.maximum(x, np.float32(0.0)) if relu else np.tanh(x)

@@ -108,7 +108,7 @@ def test_preset_gives_the_published_run(name):
     cfg = load_preset(name)
     assert cfg.env_kwargs() == {**COMMON, **env}
     assert cfg.policy == {"depth": depth, "width": 64, "activation": "tanh",
-                          "critic": "shared"}
+                          "critic": "shared", "actor": "shared"}
     assert cfg.ppo == SB3_PPO_DEFAULTS
     assert cfg.train["timesteps"] == timesteps
     assert (cfg.train["n_envs"], cfg.train["seed"]) == (1, 0)

@@ -1,6 +1,9 @@
-"""A value network per demanded manoeuvre (policy.critic = "per_manoeuvre"): each manoeuvre's
-values come from its own network, which no other manoeuvre's data trains; a run with it trains
-reproducibly, resumes, and exports its (unchanged) actor."""
+"""Networks per demanded manoeuvre. A value network each (policy.critic = "per_manoeuvre"): each
+manoeuvre's values come from its own network, which no other manoeuvre's data trains; a run with
+it trains reproducibly, resumes, and exports its (unchanged) actor. An output layer each
+(policy.actor = "per_manoeuvre"): a manoeuvre's actions come from its own slice of the output
+layer behind shared hidden layers, in training, in the lock-step runner and in every exported
+form."""
 
 from __future__ import annotations
 
@@ -13,7 +16,7 @@ import torch
 from jsbsim_mxs.cli import main
 from jsbsim_mxs.training import algorithms, runs
 from jsbsim_mxs.training.config import PUBLISHED_PRESETS, ConfigError, load_preset
-from jsbsim_mxs.training.critics import PerManoeuvreCriticPolicy
+from jsbsim_mxs.training.critics import PerManoeuvreCriticPolicy, PerManoeuvrePolicy
 
 
 def _model(**overrides: object):
@@ -38,7 +41,7 @@ DESCENT = np.array([1, 3, 5])
 def test_a_manoeuvres_values_come_from_its_own_network_only() -> None:
     model = _model()
     policy = model.policy
-    assert isinstance(policy, PerManoeuvreCriticPolicy)
+    assert isinstance(policy, PerManoeuvrePolicy) and policy.critic == "per_manoeuvre"
     obs = _obs(policy.observation_space.shape[0], HOT)
     before = policy.predict_values(obs).detach().numpy().ravel()
     with torch.no_grad():
@@ -59,6 +62,11 @@ def test_a_manoeuvres_values_come_from_its_own_network_only() -> None:
                                     load_preset("F").algo_kwargs(), seed=0, tensorboard_log=None)
     assert [p.shape for p in policy.mlp_extractor.policy_net.parameters()] == \
         [p.shape for p in shared.policy.mlp_extractor.policy_net.parameters()]
+    # models saved before policy.actor existed name PerManoeuvreCriticPolicy(n_manoeuvres=...)
+    old = PerManoeuvreCriticPolicy(policy.observation_space, policy.action_space,
+                                   lambda _: 3e-4, n_manoeuvres=2,
+                                   net_arch={"pi": [64] * 3, "vf": [64] * 3})
+    assert [p.shape for p in old.parameters()] == [p.shape for p in policy.parameters()]
 
 
 def test_a_run_with_a_critic_per_manoeuvre_trains_reproducibly_resumes_and_exports(
@@ -74,7 +82,7 @@ def test_a_run_with_a_critic_per_manoeuvre_trains_reproducibly_resumes_and_expor
     assert main(["train", *args, "--out", str(b)]) == 0
     assert 'critic = "per_manoeuvre"' in (a / "config.toml").read_text()
     model_a, model_b = runs.load_model(a), runs.load_model(b)
-    assert isinstance(model_a.policy, PerManoeuvreCriticPolicy)
+    assert isinstance(model_a.policy, PerManoeuvrePolicy)
     for pa, pb in zip(model_a.policy.parameters(), model_b.policy.parameters(), strict=True):
         assert np.array_equal(pa.detach().numpy(), pb.detach().numpy())
     untrained = _model(**{"normalize.obs": True})
@@ -97,6 +105,7 @@ def test_a_run_with_a_critic_per_manoeuvre_trains_reproducibly_resumes_and_expor
 def test_published_presets_keep_one_critic_and_do_not_write_the_key(name: str) -> None:
     cfg = load_preset(name)
     assert cfg.policy["critic"] == "shared" and "critic" not in cfg.to_toml()
+    assert cfg.policy["actor"] == "shared" and "actor" not in cfg.to_toml()
     assert "policy" not in cfg.algo_kwargs()  # build_model's MlpPolicy
 
 
@@ -110,3 +119,74 @@ def test_a_critic_per_manoeuvre_is_refused_where_it_cannot_work(override: dict,
                                                                 message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         load_preset("A").with_overrides({"policy.critic": "per_manoeuvre", **override})
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ({}, "policy.actor = 'per_manoeuvre' needs several manoeuvres"),
+    ({"env.manoeuvres": ["hover", "descent"], "train.algo": "TD3"},
+     "policy.actor = 'per_manoeuvre' is for PPO"),
+    ({"policy.actor": "both"}, "policy.actor must be one of 'shared', 'per_manoeuvre'"),
+])
+def test_an_output_layer_per_manoeuvre_is_refused_where_it_cannot_work(override: dict,
+                                                                       message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        load_preset("A").with_overrides({"policy.actor": "per_manoeuvre", **override})
+
+
+def test_a_manoeuvres_actions_come_from_its_own_output_layer() -> None:
+    model = _model(**{"policy.critic": "shared", "policy.actor": "per_manoeuvre"})
+    policy = model.policy
+    width = 64
+    assert policy.action_net.in_features == 2 * width
+    assert isinstance(policy.mlp_extractor.value_net, torch.nn.Sequential)  # one critic
+    obs = _obs(policy.observation_space.shape[0], HOT)
+    before = policy.predict(obs.numpy(), deterministic=True)[0]
+    with torch.no_grad():
+        policy.action_net.weight[:, width:] += 0.5  # the descent's output layer
+    after = policy.predict(obs.numpy(), deterministic=True)[0]
+    np.testing.assert_array_equal(after[HOVER], before[HOVER])
+    assert np.all(np.abs(after[DESCENT] - before[DESCENT]).max(axis=1) > 1e-4)
+    # both manoeuvres train the shared hidden layers; each only its own output weights
+    policy.zero_grad()
+    dist = policy.get_distribution(obs[HOVER])
+    dist.distribution.mean.sum().backward()
+    grad = policy.action_net.weight.grad
+    assert grad[:, :width].abs().sum() > 0 and not grad[:, width:].any()
+    assert all(p.grad.abs().sum() > 0 for p in policy.mlp_extractor.policy_net.parameters())
+
+
+def test_a_run_with_an_output_layer_per_manoeuvre_flies_the_same_everywhere(
+        tmp_path: Path) -> None:
+    from jsbsim_mxs.deploy.export import random_observations
+    from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
+    from jsbsim_mxs.policy import load_policy
+
+    run = tmp_path / "run"
+    assert main(["train", "--preset", "G", "--seed", "2", "--steps", "512", "--no-progress",
+                 "--no-eval", "--set", "ppo.n_steps=256", "--set", "policy.actor=per_manoeuvre",
+                 "--set", "normalize.obs=true", "--out", str(run)]) == 0
+    text = (run / "config.toml").read_text()
+    assert 'actor = "per_manoeuvre"' in text and "critic" not in text
+    model = runs.load_model(run)
+    cfg = runs.load_config(run)
+    env = cfg.make_env()
+    from jsbsim_mxs.deploy.export import observation_layout
+
+    obs = np.concatenate([np.stack([env.reset(seed=s)[0] for s in range(4)]),
+                          random_observations(observation_layout(cfg.env_kwargs()), 200)])
+    want = model.predict(obs, deterministic=True)[0]
+    hot = obs[:, -2:].argmax(axis=1)
+    assert set(hot) == {0, 1}
+    np.testing.assert_allclose(DeterministicPolicy(model).actions(obs), want, atol=1e-6)
+    out = tmp_path / "x"
+    assert main(["export", str(run), "--out", str(out)]) == 0
+    spec = __import__("json").loads((out / "policy.json").read_text())
+    assert spec["network"]["heads"]["count"] == 2
+    for backend in ("numpy", "onnxruntime", "c"):
+        got = load_policy(out, backend=backend).predict(obs)[0]
+        np.testing.assert_allclose(got, want, atol=1e-5, err_msg=backend)
+    # the same network with the descent's output layer changed flies the hover alike
+    policy = load_policy(out)
+    flipped = obs.copy()
+    flipped[:, -2:] = flipped[:, -2:][:, ::-1]
+    assert not np.allclose(policy.predict(flipped)[0], want, atol=1e-3)

@@ -96,6 +96,10 @@ class DeterministicPolicy:
         if not isinstance(head, nn.Linear):
             raise PolicyError("the action head is not a linear layer")
         self.layers.append((*_layer(head), None))
+        # policy.actor = "per_manoeuvre": the head's input is the latent gated by the one-hot
+        mlp = getattr(policy, "mlp_extractor", None)
+        self.heads = (int(mlp.n_manoeuvres) if getattr(mlp, "actor_heads", False)
+                      else 1)
         self.n_obs = int(obs_space.shape[0])
         self.low = act_space.low.astype(np.float64)
         self.high = act_space.high.astype(np.float64)
@@ -107,7 +111,13 @@ class DeterministicPolicy:
             raise ValueError(f"observations must have shape (N, {self.n_obs}), got {x.shape}")
         if self.normalizer is not None:  # row by row elementwise: batching cannot change it
             x = self.normalizer(np.asarray(obs, dtype=np.float32)).astype(np.float64)
-        for wt, b, act in self.layers:
+        if self.heads > 1:
+            demanded = x[:, -self.heads:].argmax(axis=1)
+        for i, (wt, b, act) in enumerate(self.layers):
+            if self.heads > 1 and i == len(self.layers) - 1:
+                gated = np.zeros((x.shape[0], self.heads, x.shape[1]))
+                gated[np.arange(x.shape[0]), demanded] = x
+                x = gated.reshape(x.shape[0], -1)
             # y = b + x_0 w_0 + x_1 w_1 + ..., in that order for every element: no BLAS kernel
             # whose blocking, and so whose rounding, would depend on the batch size.
             y = np.repeat(b[None, :], x.shape[0], axis=0)

@@ -26,7 +26,8 @@ large rewards (a descent's -1000) do not drown another's small ones (a hover's 0
 ``"per_manoeuvre"`` each manoeuvre's rewards are divided by the spread of its episode returns so
 far (``jsbsim_mxs.training.rewardscale``). Each manoeuvre's best flight is unchanged by it, and
 evaluations, logs and the monitor keep the true rewards. ``policy.critic = "per_manoeuvre"`` (PPO,
-several manoeuvres) gives each manoeuvre a value network of its own
+several manoeuvres) gives each manoeuvre a value network of its own, ``policy.actor =
+"per_manoeuvre"`` an output layer of its own behind the shared hidden layers
 (``jsbsim_mxs.training.critics``).
 
 ``[normalize]`` switches SB3's ``VecNormalize`` on: ``obs`` and/or ``reward`` (both off by default;
@@ -178,9 +179,10 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         "depth": (2, _int(1)),
         "width": (64, _int(1)),
         "activation": ("tanh", _choice("tanh", "relu")),
-        # "per_manoeuvre": one value network per demanded manoeuvre (PPO, several manoeuvres;
-        # jsbsim_mxs.training.critics); written only when set
+        # "per_manoeuvre": one value network / actor output layer per demanded manoeuvre (PPO,
+        # several manoeuvres; jsbsim_mxs.training.critics); written only when set
         "critic": ("shared", _choice("shared", "per_manoeuvre")),
+        "actor": ("shared", _choice("shared", "per_manoeuvre")),
     },
     "ppo": {  # SB3 2.x defaults
         "learning_rate": (3e-4, _POSITIVE),
@@ -355,11 +357,12 @@ class RunConfig:
         if self.per_manoeuvre_advantages:  # the trainer normalises them, per manoeuvre
             table["normalize_advantage"] = False
         policy_kwargs = {"net_arch": net_arch, "activation_fn": activation, **extra}
-        if self.policy["critic"] == "per_manoeuvre":
-            from .critics import PerManoeuvreCriticPolicy
+        if "per_manoeuvre" in (self.policy["critic"], self.policy["actor"]):
+            from .critics import PerManoeuvrePolicy
 
-            table["policy"] = PerManoeuvreCriticPolicy
-            policy_kwargs["n_manoeuvres"] = len(self.env["manoeuvres"])
+            table["policy"] = PerManoeuvrePolicy
+            policy_kwargs.update(n_manoeuvres=len(self.env["manoeuvres"]),
+                                 critic=self.policy["critic"], actor=self.policy["actor"])
         return {**table, "policy_kwargs": policy_kwargs}
 
     def ppo_kwargs(self) -> dict[str, Any]:
@@ -393,7 +396,7 @@ class RunConfig:
                          *sorted((k, v) for k, v in values.items() if k not in _SCHEMA["ppo"])]
             if table == "policy":
                 items = [*((k, values[k]) for k in _SCHEMA["policy"]
-                           if (k, values[k]) != ("critic", "shared")),
+                           if k not in ("critic", "actor") or values[k] != "shared"),
                          *sorted((k, v) for k, v in values.items()
                                  if k not in _SCHEMA["policy"])]
             lines += ["", f"[{table}]", *(f"{key} = {_toml(value)}" for key, value in items)]
@@ -494,8 +497,9 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
         if "normalize_advantage" in tables["ppo"]:
             fail("train.advantage_norm = 'per_manoeuvre' replaces ppo.normalize_advantage; "
                  "give one of them")
-    if tables["policy"]["critic"] == "per_manoeuvre":
-        _check_per_manoeuvre(tables, fail, "policy.critic = 'per_manoeuvre'")
+    for key in ("critic", "actor"):
+        if tables["policy"][key] == "per_manoeuvre":
+            _check_per_manoeuvre(tables, fail, f"policy.{key} = 'per_manoeuvre'")
     scale = tables["train"]["reward_scale"]
     if scale and not env["manoeuvres"]:
         fail("train.reward_scale is for several manoeuvres (env.manoeuvres); this run flies one")
@@ -516,7 +520,7 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
 
 def _check_per_manoeuvre(tables: dict[str, dict[str, Any]], fail: Callable[[str], Any],
                          what: str) -> None:
-    """A setting ``what`` that works per demanded manoeuvre (advantages, critics) reads it from
+    """A setting ``what`` that works per demanded manoeuvre (advantages, networks) reads it from
     the one-hot of PPO's rollout: PPO and several manoeuvres only."""
     if tables["train"]["algo"] != "PPO":
         fail(f"{what} is for PPO; train.algo is {tables['train']['algo']!r}")
