@@ -1,8 +1,8 @@
 """Export a trained run's controller for use without Python's ML stack: ONNX, numpy and C.
 
-`export_run(run, out)` reads the run's model (PPO or A2C MlpPolicy; SAC and TD3 actors too),
-folds in the observation normalisation of a `vecnormalize.pkl` if the run has one, and writes
-into `out`:
+`export_run(run, out)` reads the run's model (PPO or A2C MlpPolicy, also with an output layer
+per manoeuvre, `policy.actor`; SAC and TD3 actors), folds in the observation normalisation of a
+`vecnormalize.pkl` if the run has one, and writes into `out`:
 
 - `policy.onnx`: the deterministic actor, observation in, action clamped to the box out, any
   batch size (input `obs` [batch, n_obs] float32, output `action` [batch, 2] float32);
