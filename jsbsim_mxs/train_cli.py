@@ -150,7 +150,7 @@ def cmd_link(args: argparse.Namespace) -> int:
         raise _usage("--sequence needs at least one manoeuvre, e.g. descent,hover")
     if not all(names):
         raise _usage(f"--sequence has an empty name: {args.sequence!r}")
-    result = link_run(Path(args.run), names, seed=args.seed)
+    result = link_run(Path(args.run), names, seed=args.seed, best=args.best)
     print(json.dumps({k: result[k] for k in ("sequence", "csv", "figures")}))
     return 0
 
@@ -276,6 +276,9 @@ def add_training_commands(sub: Any) -> None:
     k.add_argument("run")
     k.add_argument("--sequence", default="descent,hover", help="comma-separated (descent,hover)")
     k.add_argument("--seed", type=int, default=0, help="seed of the first episode (0)")
+    k.add_argument("--best", action="store_true",
+                   help="fly best_model.zip (the best evaluation during training, a recipe's "
+                        "controller) instead of model.zip, into RUN/eval_best/")
     k.set_defaults(func=cmd_link)
 
     r = sub.add_parser("robustness", help="fly a run through a ladder of wind and start noise",

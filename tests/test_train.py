@@ -153,3 +153,30 @@ def test_link_flies_descent_then_hover(tmp_path: Path) -> None:
     # The second manoeuvre starts where the first ended: no jump in position or time.
     assert abs(traj["x"][switch] - traj["x"][switch - 1]) < 0.5
     assert abs(traj["time"][switch] - traj["time"][switch - 1] - 0.01) < 1e-9
+
+
+def test_link_flies_the_best_model_with_best(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture) -> None:
+    import json
+    import shutil
+
+    out = tmp_path / "G"
+    assert main(["train", "--preset", "G", "--steps", "2048", "--out", str(out),
+                 "--no-progress", "--set", "ppo.n_steps=512", "--set", "train.eval_every=1024",
+                 "--set", "train.eval_during_episodes=1"]) == 0
+    assert main(["link", str(out), "--best"]) == 0
+    result = json.loads((out / "eval_best" / "link_descent_hover.json").read_text())
+    assert result["model"] == "best_model.zip"
+    assert not (out / "eval" / "link_descent_hover.csv").exists()
+    # the same flight as that model flown as a run's model.zip
+    twin = tmp_path / "twin"
+    shutil.copytree(out, twin, ignore=shutil.ignore_patterns("eval_best"))
+    shutil.copy(twin / "best_model.zip", twin / "model.zip")
+    assert main(["link", str(twin)]) == 0
+    assert (twin / "eval" / "link_descent_hover.csv").read_bytes() == \
+        (out / "eval_best" / "link_descent_hover.csv").read_bytes()
+    (out / "best_model.zip").unlink()
+    capsys.readouterr()
+    assert main(["link", str(out), "--best"]) == 2
+    err = capsys.readouterr().err
+    assert "best_model.zip" in err and "Traceback" not in err

@@ -235,8 +235,10 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
     return result
 
 
-def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]:
-    """Fly the manoeuvres one after another, each from the state the last one ended in."""
+def link_run(run: Path, sequence: list[str], *, seed: int = 0,
+             best: bool = False) -> dict[str, Any]:
+    """Fly the manoeuvres one after another, each from the state the last one ended in; with
+    `best` the run's best_model.zip flies (a recipe's controller), into eval_best/."""
     from ..flight import trajectory
 
     run = Path(run)
@@ -245,7 +247,7 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]
     _check_seed(seed)
     runs.require_run(run)
     cfg = _config(run)
-    out = _eval_folder(run)
+    out = _eval_folder(run, "eval_best" if best else runs.EVAL)
     env = _env_of(run, cfg)
     known = list(env.manoeuvre_names)
     unknown = [m for m in sequence if m not in known]
@@ -257,7 +259,7 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]
     for target in (f"{name}.csv", f"{name}.json"):
         check_output(out / target)
     _check_figures(out, plan)
-    model = runs.load_model(run)
+    model = runs.load_model(run, runs.BEST_MODEL if best else runs.MODEL)
     _check_shapes(run, model, env)
     parts: list[dict[str, list]] = []
     summaries = []
@@ -284,7 +286,8 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0) -> dict[str, Any]
     trajectory.write_csv(out / f"{name}.csv", merged)
     figures = _draw(merged, out, plan[0], env)
     result = {"sequence": sequence, "segments": summaries, "figures": figures,
-              "csv": f"{name}.csv", "seed": seed}
+              "csv": f"{name}.csv", "seed": seed,
+              "model": runs.BEST_MODEL if best else runs.MODEL}
     write_atomic(out / f"{name}.json",
                  json.dumps(result, indent=2, sort_keys=True, default=_json_default) + "\n")
     return result
