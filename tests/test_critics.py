@@ -109,28 +109,20 @@ def test_published_presets_keep_one_critic_and_do_not_write_the_key(name: str) -
     assert "policy" not in cfg.algo_kwargs()  # build_model's MlpPolicy
 
 
+@pytest.mark.parametrize("key", ["critic", "actor"])
 @pytest.mark.parametrize(("override", "message"), [
-    ({}, "policy.critic = 'per_manoeuvre' needs several manoeuvres"),
+    ({}, "policy.{key} = 'per_manoeuvre' needs several manoeuvres"),
     ({"env.manoeuvres": ["hover", "descent"], "train.algo": "SAC"},
-     "policy.critic = 'per_manoeuvre' is for PPO"),
-    ({"policy.critic": "each"}, "policy.critic must be one of 'shared', 'per_manoeuvre'"),
-])
-def test_a_critic_per_manoeuvre_is_refused_where_it_cannot_work(override: dict,
-                                                                message: str) -> None:
-    with pytest.raises(ConfigError, match=message):
-        load_preset("A").with_overrides({"policy.critic": "per_manoeuvre", **override})
-
-
-@pytest.mark.parametrize(("override", "message"), [
-    ({}, "policy.actor = 'per_manoeuvre' needs several manoeuvres"),
+     "policy.{key} = 'per_manoeuvre' is for PPO"),
     ({"env.manoeuvres": ["hover", "descent"], "train.algo": "TD3"},
-     "policy.actor = 'per_manoeuvre' is for PPO"),
-    ({"policy.actor": "both"}, "policy.actor must be one of 'shared', 'per_manoeuvre'"),
+     "policy.{key} = 'per_manoeuvre' is for PPO"),
+    ({"policy.{key}": "each"}, "policy.{key} must be one of 'shared', 'per_manoeuvre'"),
 ])
-def test_an_output_layer_per_manoeuvre_is_refused_where_it_cannot_work(override: dict,
-                                                                       message: str) -> None:
-    with pytest.raises(ConfigError, match=message):
-        load_preset("A").with_overrides({"policy.actor": "per_manoeuvre", **override})
+def test_networks_per_manoeuvre_are_refused_where_they_cannot_work(key: str, override: dict,
+                                                                   message: str) -> None:
+    override = {k.format(key=key): v for k, v in override.items()}
+    with pytest.raises(ConfigError, match=message.format(key=key)):
+        load_preset("A").with_overrides({f"policy.{key}": "per_manoeuvre", **override})
 
 
 def test_a_manoeuvres_actions_come_from_its_own_output_layer() -> None:
