@@ -140,7 +140,7 @@ def test_preset_names_are_case_insensitive_and_checked():
     assert preset_path("g").name == "G.toml"
     with pytest.raises(ConfigError,
                        match="A, A-recipe, A-wind, B, B-recipe, C, C-recipe, C-wind, D, "
-                             "D-recipe, E, E-wind, F, G, G-recipe, roll"):
+                             "D-recipe, E, E-wind, F, F-recipe, G, G-recipe, roll"):
         load_preset("Z")
 
 

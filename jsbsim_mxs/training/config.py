@@ -78,7 +78,8 @@ PRESETS = tuple(sorted(p.stem for p in PRESET_DIR.glob("*.toml")))
 # docs/RESULTS.md, "Recipes".
 RECIPES = {"A": ("A-recipe", "best_model.zip"), "B": ("B-recipe", "best_model.zip"),
            "C": ("C-recipe", "best_model.zip"), "D": ("D-recipe", "model.zip"),
-           "E": ("E-wind", "model.zip"), "G": ("G-recipe", "best_model.zip")}
+           "E": ("E-wind", "model.zip"), "F": ("F-recipe", "best_model.zip"),
+           "G": ("G-recipe", "best_model.zip")}
 PUBLISHED_AIRSPEEDS = (15.0, 17.5, 20.0, 22.5, 25.0)  # m/s, the paper's trim points
 AIRSPEED_RANGE = (10.0, 25.0)  # m/s, where the trim solver works
 # The published manoeuvres' parameters (v0 is not settable: it stays the published 15 m/s). A
