@@ -229,7 +229,7 @@ def load_actor(run: Path, name: str = MODEL) -> Actor:
                 "no such file")
         raise ExportError(f"{path}: no trained model ({hint})")
     algorithm, cls = _algorithm(path)
-    heads = 1
+    heads = 1  # >1 only for PPO's output layer per manoeuvre
     import stable_baselines3 as sb3
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
@@ -259,12 +259,13 @@ def load_actor(run: Path, name: str = MODEL) -> Actor:
         extractor = policy.mlp_extractor
         hidden, activation = _dense_layers(extractor.policy_net, where)
         linears, output = [*hidden, policy.action_net], "clamp"
-        body = torch.nn.Sequential(extractor.policy_net, policy.action_net)
         if getattr(extractor, "actor_heads", False):
             from ..training.critics import GatedActor
 
             heads = int(extractor.n_manoeuvres)
             body = GatedActor(extractor.policy_net, policy.action_net, heads)
+        else:
+            body = torch.nn.Sequential(extractor.policy_net, policy.action_net)
     elif algorithm == "SAC":
         actor = policy.actor
         if actor.use_sde:
@@ -294,7 +295,6 @@ def load_actor(run: Path, name: str = MODEL) -> Actor:
     return Actor(algorithm, cls, weights, biases, activation or "tanh", output,
                  act_space.low.astype(np.float32), act_space.high.astype(np.float32),
                  mean, std, clip, body, model, vn, heads)
-
 
 
 # --- the observation's layout -----------------------------------------------------------------

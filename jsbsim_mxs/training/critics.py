@@ -43,9 +43,13 @@ def demanded(features: torch.Tensor, n_manoeuvres: int) -> torch.Tensor:
     return (which == slots).to(features.dtype)  # not F.one_hot: this form exports to ONNX
 
 
-def gate(latent: torch.Tensor, features: torch.Tensor, n_manoeuvres: int) -> torch.Tensor:
-    """``latent`` in the demanded manoeuvre's slot of ``n_manoeuvres`` (zeros elsewhere)."""
-    return (latent.unsqueeze(-2) * demanded(features, n_manoeuvres).unsqueeze(-1)).flatten(-2)
+def gate(latents: torch.Tensor, hot: torch.Tensor) -> torch.Tensor:
+    """Each row's latent in the slot its one-hot ``hot`` marks, zeros in the others, flattened:
+    one latent ``[..., w]`` goes to that slot; of one per manoeuvre ``[..., K, w]`` the marked
+    one stays."""
+    if latents.dim() == hot.dim():
+        latents = latents.unsqueeze(-2)
+    return (latents * hot.unsqueeze(-1)).flatten(-2)
 
 
 class PerManoeuvreExtractor(MlpExtractor):
@@ -88,17 +92,23 @@ class PerManoeuvreExtractor(MlpExtractor):
         return demanded(features, self.n_manoeuvres)
 
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.forward_actor(features), self.forward_critic(features)
+        hot = self.demanded(features)  # once for both halves
+        return self._actor(features, hot), self._critic(features, hot)
 
     def forward_actor(self, features: torch.Tensor) -> torch.Tensor:
-        latent = self.policy_net(features)
-        return gate(latent, features, self.n_manoeuvres) if self.actor_heads else latent
+        return self._actor(features, self.demanded(features))
 
     def forward_critic(self, features: torch.Tensor) -> torch.Tensor:
+        return self._critic(features, self.demanded(features))
+
+    def _actor(self, features: torch.Tensor, hot: torch.Tensor) -> torch.Tensor:
+        latent = self.policy_net(features)
+        return gate(latent, hot) if self.actor_heads else latent
+
+    def _critic(self, features: torch.Tensor, hot: torch.Tensor) -> torch.Tensor:
         if not self.critic_heads:
             return self.value_net(features)
-        latents = torch.stack([net(features) for net in self.value_net], dim=-2)
-        return (latents * self.demanded(features).unsqueeze(-1)).flatten(-2)
+        return gate(torch.stack([net(features) for net in self.value_net], dim=-2), hot)
 
 
 class GatedActor(nn.Module):
@@ -110,7 +120,7 @@ class GatedActor(nn.Module):
         self.hidden, self.output, self.n_manoeuvres = hidden, output, n_manoeuvres
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
-        return self.output(gate(self.hidden(features), features, self.n_manoeuvres))
+        return self.output(gate(self.hidden(features), demanded(features, self.n_manoeuvres)))
 
 
 class PerManoeuvrePolicy(ActorCriticPolicy):
