@@ -39,7 +39,7 @@ COMMON["max_steps"] = 1000
 DESCENT = {"x_lim": 30.0, "u_lim": 25.0, "w_climb": 1.0, "w_theta": 0.0, "w_wp": 0.0}
 DESCENT["waypoints"] = ()
 
-# The table of runs in MANOEUVRES.md: env_kwargs, depth, timesteps.
+# The table of runs in docs/MANOEUVRES.md: env_kwargs, depth, timesteps.
 EXPECTED = {
     "A": ({"manoeuvre": "descent", "reduced_observation": False, **DESCENT}, 2, 500_000),
     "B": (

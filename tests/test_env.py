@@ -1,7 +1,7 @@
 """`jsbsim_mxs/MXS-v0` through Gymnasium and SB3: API checks, controls, ends, starts, vectorisation.
 
 Everything here goes through the environment (JSBSim); rewards are recomputed by hand from the
-returned observations only to check the environment's terminal values against MANOEUVRES.md.
+returned observations only to check the environment's terminal values against docs/MANOEUVRES.md.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ MAX_ELEV = math.radians(30.0)
 # 13-state indices
 X, Z, U, W, QJ, QW, Q = 0, 2, 3, 5, 7, 9, 11
 
-# Run B's settings (MANOEUVRES.md).
+# Run B's settings (docs/MANOEUVRES.md, runs A–G).
 WAYPOINTS = {"x_lim": 45.0, "w_wp": 0.15, "waypoints": [(10.0, -2.0), (30.0, 5.0)]}
 MULTI = {"manoeuvres": ["hover", "descent"], "reduced_observation": True,
          "airspeed_noise": 1.0, "gamma_noise": 0.2}

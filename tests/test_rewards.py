@@ -1,4 +1,4 @@
-"""Rewards and end conditions, checked against values worked out by hand from MANOEUVRES.md."""
+"""Rewards and end conditions, checked against values worked out by hand from docs/MANOEUVRES.md."""
 
 from __future__ import annotations
 
@@ -260,7 +260,7 @@ def test_make_manoeuvre_unknown_parameter():
         make_manoeuvre("climb", u_lim=25.0)
 
 
-# ---------------------------------------------------------------- success (MANOEUVRES.md)
+# ---------------------------------------------------------------- success (docs/MANOEUVRES.md)
 
 
 @pytest.mark.parametrize(("z", "speed", "ok"), [

@@ -4,9 +4,9 @@ over seeds, and the learning curves.
 Every run, published or recipe, is flown here once per manoeuvre, deterministically, from the
 published preset's start (the start, airspeed, start noise and wind of --preset, or of the first
 --published run's config: still air and no noise except for run G's own start noise), with seed
-0; that is the "Success" test of MANOEUVRES.md, so a recipe trained in randomised wind is judged
-in the published conditions. Nothing is written into the run folders. Wall time and steps come
-from each run's metadata.json; the curves from the recipe runs' evaluations.csv (the evaluation
+0; that is the "Success" test of docs/MANOEUVRES.md, so a recipe trained in randomised wind is
+judged in the published conditions. Nothing is written into the run folders. Wall time and steps
+come from each run's metadata.json; the curves from the recipe runs' evaluations.csv (the evaluation
 during training, in the run's own conditions).
 
 Prints a markdown table (per manoeuvre and settings: seeds, steps, successes, terminal reward

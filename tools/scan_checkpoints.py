@@ -2,7 +2,7 @@
 
 Each checkpoint in RUN/checkpoints/ (and model.zip, and best_model.zip when there is one) is
 flown once per manoeuvre, deterministically, from the run's own start with seed 0 (the "Success"
-test of MANOEUVRES.md, as `jsbsim-mxs evaluate` flies it), and one line per model is printed:
+test of docs/MANOEUVRES.md, as `jsbsim-mxs evaluate` flies it), and one line per model is printed:
 steps, then per manoeuvre success (OK or --), terminal reward and end reason; last, how many
 checkpoints succeeded in every manoeuvre. It reads the run folders and writes nothing. Usage:
 

@@ -36,7 +36,7 @@ gained from its dive, not the wind it happens to fly in.
 Every other step pays 0 (plus the descent waypoint term). Cutting the episode at 1000 steps is left
 to the environment: a cut episode simply gets the ordinary reward of its last step.
 
-Success (MANOEUVRES.md "Success"; the paper has none) is decided on the step that ends the
+Success (docs/MANOEUVRES.md, "Success"; the paper has none) is decided on the step that ends the
 episode and carried in ``Outcome.success``:
 
 descent
@@ -81,7 +81,7 @@ class _Memory:
 
 
 _PITCH_89 = math.radians(89.0)
-# Success thresholds (MANOEUVRES.md "Success").
+# Success thresholds (docs/MANOEUVRES.md, "Success").
 DESCENT_MIN_DROP = 10.0  # m
 DESCENT_MAX_K = 2.25  # end speed at most 1.5x the start speed
 HOVER_PITCH_RANGE = (math.radians(70.0), math.radians(110.0))
