@@ -1,6 +1,6 @@
 """Simulation settings shared by the Python wrapper and the generated standalone scripts.
 
-Chosen by measurement (`tools/measure_integrators.py`): see README "Physics settings".
+Chosen by measurement (`tools/measure_integrators.py`): see docs/AIRCRAFT.md, "Physics settings".
 """
 
 from __future__ import annotations
