@@ -58,6 +58,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
+from .envs.options import NAMES as OPTION_NAMES
+
 __all__ = [
     "RESERVED_NAMES", "Manoeuvre", "ManoeuvreError", "Outcome", "Param", "StepState",
     "UnknownParameterError",
@@ -132,13 +134,10 @@ class UnknownParameterError(ManoeuvreError, TypeError):
     unexpected keyword argument."""
 
 
-# The environment's and config's own options: a manoeuvre parameter may not take these names,
-# since parameters and options share one keyword namespace (``MXSEnv(manoeuvre=..., x_lim=...)``).
-RESERVED_NAMES = frozenset({
-    "manoeuvre", "manoeuvres", "reduced_observation", "start", "airspeed", "airspeed_noise",
-    "alpha_noise", "gamma_noise", "max_steps", "render_mode", "root", "wind",
-    "wind_randomisation", "air_data", "actuator", "six_dof",
-})
+# The environment's and config's own options (jsbsim_mxs.envs.options): a manoeuvre parameter
+# may not take these names, since parameters and options share one keyword namespace
+# (``MXSEnv(manoeuvre=..., x_lim=...)``).
+RESERVED_NAMES = OPTION_NAMES
 _NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 _META = "jsbsim_mxs"  # key of a field's metadata holding what param() declared
 

@@ -168,8 +168,10 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         return fail(f"--seed must be >= 0, got {args.seed}")
     run = Path(args.run)
     try:
-        if args.levels:
-            levels, source = robustness.load_levels(args.levels), args.levels
+        if args.levels and args.levels != "default":
+            levels = robustness.load_levels(args.levels)
+            source = (f"{args.levels} ladder" if args.levels in robustness.LADDER_FILES
+                      else args.levels)
         else:
             levels, source = robustness.DEFAULT_LADDER, "default ladder"
         t0 = time.perf_counter()
@@ -293,9 +295,10 @@ def add_training_commands(sub: Any) -> None:
                         "instead of model.zip; writes RUN/robustness_best/")
     r.add_argument("--episodes", type=int, default=50, metavar="N",
                    help="episodes per level and manoeuvre (50)")
-    r.add_argument("--levels", metavar="FILE",
-                   help="ladder TOML (default: the built-in ladder, written out in "
-                        "jsbsim_mxs/data/ladder.toml to copy)")
+    r.add_argument("--ladder", "--levels", dest="levels", metavar="NAME|FILE",
+                   help="'default' (every disturbance on its own, then outdoor: "
+                        "jsbsim_mxs/data/ladder.toml, to copy), 'outdoor' (calm, light and "
+                        "moderate turbulence, outdoor) or a ladder TOML file")
     r.add_argument("--seed", type=int, default=0, metavar="S",
                    help="seed of the first episode; the others follow (0)")
     r.add_argument("--json", action="store_true", help="print robustness.json as the last line")

@@ -140,11 +140,12 @@ def test_lockstep_equals_episodes_flown_one_at_a_time(run: Path, ladder: Path,
         assert np.array_equal(policy.actions(obs[:n]), ours[:n])
 
 
-def test_default_ladder_file_is_the_built_in_ladder() -> None:
+def test_default_ladder_is_its_file() -> None:
     levels = robustness.load_levels(robustness.LADDER_FILE)
-    assert levels == robustness.DEFAULT_LADDER
+    assert levels == robustness.DEFAULT_LADDER == robustness.load_levels("default")
     names = [lv.name for lv in levels]
-    assert names[0] == "calm" and len(names) == 10
+    # Ten wind and start-noise levels, ten uncertainty levels, then outdoor.
+    assert names[0] == "calm" and len(names) == 21 and names[10] == "mass +10%"
 
 
 BAD_LADDERS = {

@@ -17,6 +17,10 @@
     fcs/mxs/actuator-on  0 (default): ideal surfaces, as the published agents flew; 1: the
                  surfaces go through a servo with a 0.04 s lag and a
                  600 deg/s rate limit.
+  Uncertain airframe (jsbsim_mxs.aero.airframe; the defaults are the model itself):
+    aero/mxs/scale/lift, drag, pitching-moment, elevator, pitch-damping and
+    propulsion/mxs/scale/thrust multiply those terms (default 1); the point masses
+    uncertainty-centre, -aft, -fore (weightless by default) move the mass, CG and inertia.
   Surface positions: fcs/mxs/elevator-rad (rad, same sign) and fcs/mxs/throttle-norm.
   The aerodynamics read air-relative quantities only (true airspeed, alpha, and the
   aerodynamic pitch rate), so JSBSim's winds, gusts and turbulence act on them.
@@ -81,6 +85,30 @@
       <y>0</y>
       <z>0</z>
     </location>
+    <pointmass name="uncertainty-centre">
+      <weight unit="KG">0</weight>
+      <location unit="M">
+        <x>0</x>
+        <y>0</y>
+        <z>0</z>
+      </location>
+    </pointmass>
+    <pointmass name="uncertainty-aft">
+      <weight unit="KG">0</weight>
+      <location unit="M">
+        <x>0</x>
+        <y>0</y>
+        <z>0</z>
+      </location>
+    </pointmass>
+    <pointmass name="uncertainty-fore">
+      <weight unit="KG">0</weight>
+      <location unit="M">
+        <x>0</x>
+        <y>0</y>
+        <z>0</z>
+      </location>
+    </pointmass>
   </mass_balance>
   <ground_reactions/>
   <flight_control name="mxs2">
@@ -89,6 +117,12 @@
     <property value="0">fcs/mxs/actuator-on</property>
     <property value="0">fcs/mxs/aileron-cmd-rad</property>
     <property value="0">fcs/mxs/rudder-cmd-rad</property>
+    <property value="1">aero/mxs/scale/lift</property>
+    <property value="1">aero/mxs/scale/drag</property>
+    <property value="1">aero/mxs/scale/pitching-moment</property>
+    <property value="1">aero/mxs/scale/elevator</property>
+    <property value="1">aero/mxs/scale/pitch-damping</property>
+    <property value="1">propulsion/mxs/scale/thrust</property>
     <property value="1">fcs/mxs/lateral-on</property>
     <channel name="Pitch">
       <summer name="fcs/mxs/elevator-norm-sum">
@@ -176,6 +210,7 @@
         <description>Thrust fit T(throttle, airspeed), tabulated in N, along body x through the centre of mass</description>
         <product>
           <value>0.2248089431</value>
+          <property>propulsion/mxs/scale/thrust</property>
           <table>
             <independentVar lookup="row">fcs/mxs/throttle-norm</independentVar>
             <independentVar lookup="column">aero/mxs/airspeed-mps</independentVar>
@@ -17202,6 +17237,7 @@
           <property>aero/mxs/qbar-psf</property>
           <property>metrics/Sw-sqft</property>
           <property>aero/mxs/cl-wing</property>
+          <property>aero/mxs/scale/lift</property>
         </product>
       </function>
     </axis>
@@ -17212,6 +17248,7 @@
           <property>aero/mxs/qbar-psf</property>
           <property>metrics/Sw-sqft</property>
           <property>aero/mxs/cd-wing</property>
+          <property>aero/mxs/scale/drag</property>
         </product>
       </function>
     </axis>
@@ -17223,6 +17260,7 @@
           <property>metrics/Sw-sqft</property>
           <property>metrics/cbarw-ft</property>
           <property>aero/mxs/cm-static</property>
+          <property>aero/mxs/scale/pitching-moment</property>
         </product>
       </function>
       <function name="aero/moment/mxs/elevator">
@@ -17232,6 +17270,7 @@
           <property>metrics/Sw-sqft</property>
           <property>metrics/cbarw-ft</property>
           <property>aero/mxs/dcm-elevator</property>
+          <property>aero/mxs/scale/elevator</property>
         </product>
       </function>
       <function name="aero/moment/mxs/pitch-rate">
@@ -17243,6 +17282,7 @@
             <property>aero/mxs/tail-normal-q</property>
             <property>aero/mxs/tail-normal-static</property>
           </difference>
+          <property>aero/mxs/scale/pitch-damping</property>
         </product>
       </function>
     </axis>

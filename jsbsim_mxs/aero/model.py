@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .airframe import NOMINAL, Airframe
 from .fits import Fits
 
 ArrayLike = np.ndarray | float
@@ -40,18 +41,24 @@ def window(x: ArrayLike, lo: float, hi: float, k: float) -> np.ndarray:
 
 
 class ReferenceModel:
-    """The MXS2 model of MODEL.md, parameterised by a fits file."""
+    """The MXS2 model of MODEL.md, parameterised by a fits file.
 
-    def __init__(self, fits: Fits) -> None:
+    `airframe` (jsbsim_mxs.aero.airframe) scales its terms and moves its mass, CG and pitch
+    inertia as the JSBSim aircraft's uncertainty properties do; the default is the model itself.
+    """
+
+    def __init__(self, fits: Fits, airframe: Airframe = NOMINAL) -> None:
         self.fits = fits
+        self.airframe = airframe
         g, m = fits.geometry, fits.mass
-        self.mass = m.mass_kg
-        self.iyy = m.iyy_kgm2
+        self.mass = m.mass_kg * airframe.mass
+        self.iyy = m.iyy_kgm2 * airframe.iyy
         self.rho = fits.environment.air_density_kgm3
         self.gravity = fits.environment.gravity_mps2
         self.s_w, self.c_w = g.wing_area_m2, g.wing_chord_m
         self.s_t, self.x_t = g.tail_area_m2, g.tail_arm_m
-        self.x_ref = g.ref_point_forward_of_cg_m
+        # A CG moved aft puts the reference point further ahead of it.
+        self.x_ref = g.ref_point_forward_of_cg_m + airframe.cg_x
         self.i_t = np.radians(g.tail_setting_deg)
         self.k = fits.smooth_step.default_sharpness
 
@@ -163,15 +170,17 @@ class ReferenceModel:
         alpha = np.arctan2(w, u)
         v = np.hypot(u, w)
         qbar = 0.5 * self.rho * v**2
+        a = self.airframe
         cl, cd = self.cl_wing(alpha), self.cd_wing(alpha)
-        lift, drag = qbar * self.s_w * cl, qbar * self.s_w * cd
-        thrust = self.thrust(tau, v)
+        lift, drag = qbar * self.s_w * cl * a.lift, qbar * self.s_w * cd * a.drag
+        thrust = self.thrust(tau, v) * a.thrust
         cm = self.cm_static(alpha)
         dcm = self.dcm_elevator(eta, tau, v)
-        m_q = self.damping_moment(alpha, q, v)
+        m_q = self.damping_moment(alpha, q, v) * a.pitch_damping
         fx = thrust - drag * np.cos(alpha) + lift * np.sin(alpha)
         fz = -lift * np.cos(alpha) - drag * np.sin(alpha)
-        m_ref = qbar * self.s_w * self.c_w * (cm + dcm) + m_q
+        m_ref = (qbar * self.s_w * self.c_w * (cm * a.pitching_moment + dcm * a.elevator)
+                 + m_q)
         return {
             "alpha_rad": alpha, "airspeed_mps": v, "qbar_pa": qbar, "cl_wing": cl,
             "cd_wing": cd, "alpha_tail_rad": self.alpha_tail(alpha), "cm_static": cm,

@@ -23,6 +23,7 @@ from lxml import etree
 
 from .. import __version__
 from . import physics
+from .airframe import POINT_MASS_NAMES, SCALE_PROPERTIES
 from .fits import Fits
 from .lateral import LateralModel
 from .model import CUBIC_POWERS, ReferenceModel
@@ -125,8 +126,9 @@ def _table_1d(parent: etree._Element, var: str, xs: np.ndarray, ys: np.ndarray) 
     _el(table, "tableData", "\n" + rows + "\n")
 
 
-def _location(parent: etree._Element, name: str, x_m: float) -> None:
-    loc = _el(parent, "location", name=name, unit="M")
+def _location(parent: etree._Element, name: str | None, x_m: float) -> None:
+    loc = (_el(parent, "location", unit="M") if name is None
+           else _el(parent, "location", name=name, unit="M"))
     for axis, v in (("x", x_m), ("y", 0.0), ("z", 0.0)):
         _el(loc, axis, _num(v))
 
@@ -247,6 +249,10 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
     {ACTUATOR_SWITCH}  0 (default): ideal surfaces, as the published agents flew; 1: the
                  elevator goes through a servo with a {SERVO_TIME_CONSTANT_S:g} s lag and a
                  {SERVO_RATE_LIMIT_DPS:g} deg/s rate limit.
+  Uncertain airframe (jsbsim_mxs.aero.airframe; the defaults are the model itself):
+    aero/mxs/scale/lift, drag, pitching-moment, elevator, pitch-damping and
+    propulsion/mxs/scale/thrust multiply those terms (default 1); the point masses
+    uncertainty-centre, -aft, -fore (weightless by default) move the mass, CG and inertia.
   Surface positions: {ELEVATOR} (rad, same sign) and {THROTTLE}.
   The aerodynamics read air-relative quantities only (true airspeed, alpha, and the
   aerodynamic pitch rate), so JSBSim's winds, gusts and turbulence act on them.
@@ -290,6 +296,11 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
     _el(mb, "izz", _num(m.izz_kgm2), unit="KG*M2")
     _el(mb, "emptywt", _num(m.mass_kg), unit="KG")
     _location(mb, "CG", 0.0)
+    # Weightless until an uncertain airframe sets them (jsbsim_mxs.aero.airframe).
+    for name in POINT_MASS_NAMES:
+        pm = _el(mb, "pointmass", name=name)
+        _el(pm, "weight", "0", unit="KG")
+        _location(pm, None, 0.0)
 
     _el(root, "ground_reactions")
     lateral_limits = None
@@ -306,6 +317,7 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
                            "through the centre of mass")
     prod = _el(fn, "product")
     _val(prod, N_TO_LBF)
+    _prop(prod, SCALE_PROPERTIES["thrust"][0])
     taus = np.round(np.arange(0.0, 1.0 + THROTTLE_STEP / 2, THROTTLE_STEP), 6)
     speeds = np.arange(0.0, AIRSPEED_MAX_MPS + 0.5, 1.0)
     table = _el(prod, "table")
@@ -423,10 +435,13 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
         _prop(p, "aero/mxs/qbar-psf")
         _prop(p, "metrics/Sw-sqft")
 
+    def scale(p: etree._Element, term: str) -> None:
+        _prop(p, SCALE_PROPERTIES[term][0])  # 1 unless the airframe is uncertain: exact
+
     axis("LIFT", ("aero/force/mxs/lift", "Wing lift",
-                  lambda p: (qbar_s(p), _prop(p, "aero/mxs/cl-wing"))))
+                  lambda p: (qbar_s(p), _prop(p, "aero/mxs/cl-wing"), scale(p, "lift"))))
     axis("DRAG", ("aero/force/mxs/drag", "Wing drag",
-                  lambda p: (qbar_s(p), _prop(p, "aero/mxs/cd-wing"))))
+                  lambda p: (qbar_s(p), _prop(p, "aero/mxs/cd-wing"), scale(p, "drag"))))
 
     def damping(p: etree._Element) -> None:
         _prop(p, "aero/mxs/qbar-psf")
@@ -434,12 +449,15 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
         d = _el(p, "difference")
         _prop(d, "aero/mxs/tail-normal-q")
         _prop(d, "aero/mxs/tail-normal-static")
+        scale(p, "pitch_damping")
 
     axis("PITCH",
          ("aero/moment/mxs/static", "Static tail moment about the reference point",
-          lambda p: (qbar_s(p), _prop(p, "metrics/cbarw-ft"), _prop(p, "aero/mxs/cm-static"))),
+          lambda p: (qbar_s(p), _prop(p, "metrics/cbarw-ft"), _prop(p, "aero/mxs/cm-static"),
+                     scale(p, "pitching_moment"))),
          ("aero/moment/mxs/elevator", "Elevator moment",
-          lambda p: (qbar_s(p), _prop(p, "metrics/cbarw-ft"), _prop(p, "aero/mxs/dcm-elevator"))),
+          lambda p: (qbar_s(p), _prop(p, "metrics/cbarw-ft"), _prop(p, "aero/mxs/dcm-elevator"),
+                     scale(p, "elevator"))),
          ("aero/moment/mxs/pitch-rate", "Pitch-rate tail moment, free-stream qbar", damping))
     if fits.has_lateral:
         for name, fn_name, desc in (
@@ -727,6 +745,8 @@ def _flight_control(root: etree._Element, limit_rad: float,
         commands += (AILERON_CMD, RUDDER_CMD)
     for name in commands:
         _el(fcs, "property", name, value="0")
+    for name, _ in SCALE_PROPERTIES.values():
+        _el(fcs, "property", name, value="1")
     if lateral_limits_rad is not None:
         _el(fcs, "property", LATERAL_ON, value="1")
     _surface_channel(fcs, "Pitch", "elevator", ELEVATOR_CMD,

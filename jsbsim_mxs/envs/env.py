@@ -62,6 +62,20 @@ and the other reward terms stay in the ground frame (the confined space is fixed
 ground); the descent's energy ratio `k` reads airspeed (see `jsbsim_mxs.envs.rewards`).
 `actuator=True` routes the elevator through the aircraft's servo model (lag and rate limit).
 
+## Uncertainty
+The airframe, the controls and the sensors can be imperfect (`jsbsim_mxs.envs.options`
+declares each option; all default to the model itself, which flies as before, bit for bit):
+`airframe={"mass": 1.1, "cg_x": 0.01, "lift": 0.9, ...}` (factors, CG in m aft; JSBSim's own
+mass-balance point masses and scale properties carry them, `jsbsim_mxs.aero.airframe`) or
+`airframe_randomisation={"mass": [0.9, 1.1], ...}` drawn per episode; `latency=k` control
+periods between choosing an action and applying it (or `[lo, hi]` drawn per episode; the
+pending actions at the start hold the elevator and the start throttle); `sensor_noise` and
+`sensor_bias`, multiples of the typical small-UAV errors (`options.SENSOR_TYPICAL`), add
+Gaussian noise per step and a bias per episode to every observation element (not the one-hot;
+the rewards and `info` read the true state); `condition="outdoor"` sets them all with the wind
+(`options.CONDITIONS`). The reset's info reports the episode's `airframe` (its terms that
+differ from nominal) and `latency`.
+
 ## Info
 `alpha`, `airspeed`, `pitch`, `elevator`, `throttle`, `manoeuvre`, `steps`, `terms` (the
 reward's terms), `end_reason` (None while flying, else why it ended), `diverged` and `success`
@@ -88,10 +102,12 @@ import gymnasium as gym
 import numpy as np
 
 from ..aero import physics
+from ..aero.airframe import Airframe, parse_airframe
 from ..aero.fits import FitsError, load_fits
 from ..aero.wind import Wind, WindRanges, parse_wind
 from ..flight.sim import Simulator, Start
 from ..manoeuvres import Manoeuvre, StepState, build_manoeuvres
+from . import options as opts
 
 MAX_RATE = math.radians(60.0)
 MAX_ELEVATOR = math.radians(30.0)
@@ -107,8 +123,8 @@ REDUCED = (0, 2, 3, 5, 7, 9, 11)  # x, z, u, w, qj, qw, q within the 13-state
 STATE_NAMES = ("x", "y", "z", "u", "v", "w", "qi", "qj", "qk", "qw", "p", "q", "r")
 _RESET_OPTIONS = ("state", "manoeuvre", "wind")
 _START_KEYS = ("u", "w", "theta", "q", "elevator", "throttle")
-MAX_ANGLE_NOISE = 0.5  # rad: beyond it a "trim" start means little
-AIRSPEED_RANGE = (10.0, 25.0)  # m/s, where the trims exist
+MAX_ANGLE_NOISE = opts.MAX_ANGLE_NOISE
+AIRSPEED_RANGE = opts.AIRSPEED_RANGE
 _REAL_KINDS = "fiu"  # numpy dtype kinds accepted in actions: float, signed and unsigned int
 
 
@@ -158,7 +174,11 @@ class MXSEnv(gym.Env):
                  alpha_noise: float = 0.0, gamma_noise: float = 0.0, max_steps: int = 1000,
                  wind: Mapping[str, Any] | None = None,
                  wind_randomisation: Mapping[str, Any] | None = None, air_data: bool = False,
-                 actuator: bool = False, render_mode: str | None = None,
+                 actuator: bool = False, airframe: Mapping[str, Any] | None = None,
+                 airframe_randomisation: Mapping[str, Any] | None = None,
+                 latency: int | Sequence[int] = 0, sensor_noise: float = 0.0,
+                 sensor_bias: float = 0.0, condition: str = "",
+                 render_mode: str | None = None,
                  root: str | None = None, **reward_params: Any) -> None:
         # Everything needed to rebuild this env (pickling, subprocess workers).
         self._kwargs: dict[str, Any] = {
@@ -168,6 +188,20 @@ class MXSEnv(gym.Env):
             "gamma_noise": gamma_noise, "max_steps": max_steps, "wind": wind,
             "wind_randomisation": wind_randomisation, "air_data": air_data,
             "actuator": actuator, "render_mode": render_mode, "root": root, **reward_params}
+        # The uncertainty options enter _kwargs only when set, so older pickles and the
+        # kwargs reported for nominal envs stay as they were.
+        for key, value in (("airframe", airframe),
+                           ("airframe_randomisation", airframe_randomisation),
+                           ("latency", latency), ("sensor_noise", sensor_noise),
+                           ("sensor_bias", sensor_bias), ("condition", condition)):
+            if value not in (None, 0, 0.0, "", {}):
+                self._kwargs[key] = value
+        named = opts.expand_condition({
+            "condition": opts.BY_NAME["condition"].check(condition),
+            "wind_randomisation": wind_randomisation or {},
+            "airframe_randomisation": airframe_randomisation or {}, "latency": latency,
+            "sensor_noise": sensor_noise, "sensor_bias": sensor_bias})
+        wind_randomisation = named["wind_randomisation"] or None
         if manoeuvres is not None:
             if isinstance(manoeuvres, (str, bytes)) or not isinstance(manoeuvres, Sequence):
                 raise ValueError(f"manoeuvres must be a list of manoeuvre names, got "
@@ -218,6 +252,7 @@ class MXSEnv(gym.Env):
         self.wind: Wind = parse_wind(wind, "wind")
         self.wind_ranges = (None if wind_randomisation is None
                             else WindRanges(wind_randomisation, "wind_randomisation"))
+        self._init_uncertainty(airframe, named)
 
         self.sim = self._make_simulator(root)
         if start == "trim":
@@ -250,6 +285,10 @@ class MXSEnv(gym.Env):
             obs_names += [f"is_{n}" for n in names]
         #: The observation vector's element names, in order.
         self.observation_names = tuple(obs_names)
+        self._sensor_sigma = self._sensor_vector(0, self.sensor_noise)
+        self._bias_sigma = self._sensor_vector(1, self.sensor_bias)
+        self._bias = np.zeros(len(obs_names))
+        self._noise_rng: np.random.Generator | None = None
         self.observation_space = gym.spaces.Box(low.astype(np.float32), high.astype(np.float32),
                                                 dtype=np.float32)
         n_obs = len(high)
@@ -270,6 +309,55 @@ class MXSEnv(gym.Env):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(**state["kwargs"])
+
+    # --- uncertainty (jsbsim_mxs.envs.options) ------------------------------------------------
+    def _init_uncertainty(self, airframe: Mapping[str, Any] | None,
+                          named: Mapping[str, Any]) -> None:
+        o = opts.BY_NAME
+        spec = o["airframe"].check({} if airframe is None else airframe)
+        self.airframe: Airframe = parse_airframe(spec, "airframe")
+        ranges = o["airframe_randomisation"].check(named["airframe_randomisation"])
+        self.airframe_ranges = {k: tuple(v) for k, v in ranges.items()} or None
+        lat = o["latency"].check(named["latency"])
+        self.latency_range: tuple[int, int] = tuple(lat) if isinstance(lat, list) else (lat, lat)
+        self.sensor_noise = o["sensor_noise"].check(named["sensor_noise"])
+        self.sensor_bias = o["sensor_bias"].check(named["sensor_bias"])
+        self._latency = self.latency_range[0]
+        self._queue: list[tuple[float, float]] = []
+
+    def _sensor_vector(self, which: int, multiple: float) -> np.ndarray | None:
+        """Per-element sigma of the noise (which=0) or bias (1) at `multiple` x typical."""
+        if multiple == 0.0:
+            return None
+        return np.array([multiple * opts.SENSOR_TYPICAL[opts.SENSOR_GROUP[n]][which]
+                         if n in opts.SENSOR_GROUP else 0.0 for n in self.observation_names])
+
+    def _sensed(self, obs: np.ndarray) -> np.ndarray:
+        """What the sensors report: the true observation plus bias and noise, kept inside the
+        observation space."""
+        if self._noise_rng is None:
+            return obs
+        out = obs + self._bias
+        if self._sensor_sigma is not None:
+            out = out + self._sensor_sigma * self._noise_rng.standard_normal(len(out))
+        space = self.observation_space
+        return np.clip(out, space.low, space.high).astype(np.float32)
+
+    def _draw_uncertainty(self) -> None:
+        # Drawn after the start and the wind, and only for the options set, so the nominal
+        # draws (and so the nominal flights) are exactly as before.
+        rng = self.np_random
+        airframe = self.airframe
+        if self.airframe_ranges is not None:
+            airframe = opts.draw_airframe(self.airframe_ranges, rng)
+        self.sim.set_airframe(airframe)
+        lo, hi = self.latency_range
+        self._latency = int(rng.integers(lo, hi + 1)) if hi > lo else lo
+        self._noise_rng = None
+        if self._sensor_sigma is not None or self._bias_sigma is not None:
+            self._noise_rng = np.random.default_rng(int(rng.integers(2**63 - 1)))
+            self._bias = (self._bias_sigma * self._noise_rng.standard_normal(len(self._bias))
+                          if self._bias_sigma is not None else np.zeros(len(self._bias)))
 
     # --- helpers -----------------------------------------------------------------------------
     def _make_simulator(self, root: str | None) -> Simulator:
@@ -378,16 +466,21 @@ class MXSEnv(gym.Env):
         wind = self._episode_wind(options)
         seed_turb = (int(self.np_random.integers(2**31 - 1)) if wind.turbulence is not None
                      else 0)
+        self._draw_uncertainty()
         s = self.sim.reset(start, wind, seed_turb)
         self.sim.set_actuator(self.actuator)
         self._elevator, self._throttle = start.elevator, start.throttle
+        # The actions still in flight at the start: hold the elevator, keep the start throttle.
+        self._queue = [(0.0, start.throttle)] * self._latency
         self._steps = 0
         self._ended = False
         self.rewards[self._current].reset()
-        self._obs = self._observe(s)
+        self._obs = self._sensed(self._observe(s))
         self._history = [(0.0, 0.0)]
         info = self._info(s, {}, None, False)
         info["wind_spec"] = wind.to_spec()
+        info["airframe"] = self.sim.airframe.to_spec()
+        info["latency"] = self._latency
         return self._obs.copy(), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -397,6 +490,9 @@ class MXSEnv(gym.Env):
         if not (math.isfinite(rate) and math.isfinite(throttle)):
             raise ValueError(f"action must be finite, got {action!r}")
         rate = min(max(rate, -MAX_RATE), MAX_RATE)
+        if self._latency:  # the action chosen `latency` steps ago acts now
+            self._queue.append((rate, throttle))
+            rate, throttle = self._queue.pop(0)
         self._throttle = min(max(throttle, 0.0), 1.0)
         self._elevator = min(max(self._elevator + rate * physics.CONTROL_DT, -MAX_ELEVATOR),
                              MAX_ELEVATOR)
@@ -422,7 +518,7 @@ class MXSEnv(gym.Env):
         truncated = not out.terminated and self._steps >= self.max_steps
         self._ended = out.terminated or truncated
         reason = out.reason if out.terminated else ("max_steps" if truncated else None)
-        self._obs = self._observe(s, (ua, wa))
+        self._obs = self._sensed(self._observe(s, (ua, wa)))
         if self.render_mode == "rgb_array":
             self._history.append((float(s[0]), float(s[2])))
         # _observe builds a new array each step, so no copy is needed.

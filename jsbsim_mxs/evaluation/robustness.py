@@ -1,11 +1,14 @@
-"""How a trained run fares under disturbances: fly a ladder of wind and start-noise levels.
+"""How a trained run fares under disturbances: fly a ladder of wind, start-noise and
+uncertainty levels.
 
 A *level* is a name, a wind SPEC for `MXSEnv` (steady wind, a 1-cosine gust, turbulence; empty
-for calm air) and start-noise half-ranges (`airspeed_noise`, `alpha_noise`, `gamma_noise`).
-Every level replaces the run's own wind, wind randomisation and start noise, so every agent meets
-the same ladder. Each level flies the same seeded episodes (seed, seed + 1, ...) of every
-manoeuvre the run flies, with the deterministic policy; the episodes of a level fly in lockstep,
-one policy call per step on the batch of observations (`policy.DeterministicPolicy`, whose
+for calm air), start-noise half-ranges (`airspeed_noise`, `alpha_noise`, `gamma_noise`) and any
+of the env's other disturbance options (`jsbsim_mxs.envs.options.LADDER_KEYS`: an uncertain
+`airframe` or its randomisation, `latency`, `sensor_noise`, `sensor_bias`, the named
+`condition = "outdoor"`). Every level replaces the run's own values of all of them, so every
+agent meets the same ladder. Each level flies the same seeded episodes (seed, seed + 1, ...) of
+every manoeuvre the run flies, with the deterministic policy; the episodes of a level fly in
+lockstep, one policy call per step on the batch of observations (`policy.DeterministicPolicy`, whose
 action for a row does not depend on the batch, so a lockstep episode equals the same episode
 flown alone by `evaluate.fly_episode`). A level with nothing random in it (no turbulence, no
 start noise) is flown once per manoeuvre and that episode counted for every seed: the env draws
@@ -15,8 +18,10 @@ episodes would be identical, bit for bit (`tests/test_robustness.py` checks it).
 Outputs, in RUN/robustness/: `robustness.json` (per level and manoeuvre: success rate, terminal
 reward quartiles, end reasons), `robustness.csv` (one row per episode) and `robustness.png`.
 
-A ladder file (TOML) lists the levels in order; `jsbsim_mxs/data/ladder.toml` is the default
-ladder written out, to copy and edit:
+A ladder file (TOML) lists the levels in order. The named ladders are files too:
+`jsbsim_mxs/data/ladder.toml` (`default`: each disturbance on its own, then the outdoor
+condition) and `jsbsim_mxs/data/ladder_outdoor.toml` (`outdoor`: calm, light and moderate
+turbulence, outdoor), to copy and edit:
 
     [[level]]
     name = "headwind 3 m/s"
@@ -25,6 +30,10 @@ ladder written out, to copy and edit:
     [[level]]
     name = "start noise"
     start_noise = { airspeed_noise = 1.0, alpha_noise = 0.2 }
+
+    [[level]]
+    name = "mass +10%"
+    airframe = { mass = 1.1 }
 """
 
 from __future__ import annotations
@@ -46,14 +55,20 @@ from typing import Any
 
 import numpy as np
 
+from ..envs.options import BY_NAME, LADDER_KEYS
 from ..training import runs
 
-LADDER_FILE = Path(__file__).resolve().parent.parent / "data" / "ladder.toml"
+DATA = Path(__file__).resolve().parent.parent / "data"
+LADDER_FILE = DATA / "ladder.toml"
+#: The named ladders of `jsbsim-mxs robustness --ladder NAME`.
+LADDER_FILES = {"default": LADDER_FILE, "outdoor": DATA / "ladder_outdoor.toml"}
 OUT_DIR = "robustness"
 BATCH = 50  # envs flown in lockstep at most (each holds a JSBSim instance)
 
-NOISE_KEYS = ("airspeed_noise", "alpha_noise", "gamma_noise")
-TURBULENCE_HEIGHT = 30.0  # m, a low-level flight
+NOISE_KEYS = tuple(k for k in LADDER_KEYS if k.endswith("_noise") and k != "sensor_noise")
+#: The level's other env options (the uncertainty ones); wind has its own field.
+UNCERTAINTY_KEYS = tuple(k for k in LADDER_KEYS
+                         if k not in (*NOISE_KEYS, "wind", "wind_randomisation"))
 CSV_COLUMNS = ("level", "manoeuvre", "seed", "success", "terminal_reward", "end_reason",
                "steps")
 
@@ -67,38 +82,24 @@ class Level:
     name: str
     wind: dict[str, dict[str, Any]] = field(default_factory=dict)  # MXSEnv wind SPEC; {} calm
     start_noise: dict[str, float] = field(default_factory=dict)
+    env: dict[str, Any] = field(default_factory=dict)  # UNCERTAINTY_KEYS, checked values
 
     @property
     def seeded(self) -> bool:
-        """Whether the level's episodes depend on their seed (turbulence or start noise)."""
-        return "turbulence" in self.wind or any(v != 0 for v in self.start_noise.values())
+        """Whether the level's episodes depend on their seed (turbulence, start noise, or a
+        drawn airframe, latency or sensor error)."""
+        lat = self.env.get("latency", 0)
+        return ("turbulence" in self.wind or any(v != 0 for v in self.start_noise.values())
+                or any(self.env.get(k) for k in ("airframe_randomisation", "sensor_noise",
+                                                 "sensor_bias", "condition"))
+                or (isinstance(lat, list) and lat[0] != lat[1]))
 
     def to_json(self) -> dict[str, Any]:
-        return {"name": self.name, "wind": self.wind,
-                "start_noise": {k: self.start_noise.get(k, 0.0) for k in NOISE_KEYS}}
-
-
-def _gust(down: float) -> dict[str, float]:
-    # Over 0.5..2.0 s: inside even the shortest manoeuvre (a 30 m climb takes about 2 s).
-    return {"north": 0.0, "down": down, "start": 0.5, "rise": 0.5, "hold": 0.5, "fall": 0.5}
-
-
-def _turbulence(severity: str) -> dict[str, Any]:
-    return {"model": "dryden", "severity": severity, "height": TURBULENCE_HEIGHT}
-
-
-DEFAULT_LADDER: tuple[Level, ...] = (
-    Level("calm"),
-    Level("headwind 3 m/s", {"steady": {"north": -3.0, "down": 0.0}}),
-    Level("tailwind 3 m/s", {"steady": {"north": 3.0, "down": 0.0}}),
-    Level("updraft 1 m/s", {"steady": {"north": 0.0, "down": -1.0}}),
-    Level("downdraft 1 m/s", {"steady": {"north": 0.0, "down": 1.0}}),
-    Level("up-gust 2 m/s (1-cosine)", {"gust": _gust(-2.0)}),
-    Level("turbulence light", {"turbulence": _turbulence("light")}),
-    Level("turbulence moderate", {"turbulence": _turbulence("moderate")}),
-    Level("turbulence severe", {"turbulence": _turbulence("severe")}),
-    Level("start noise (published)", start_noise={"airspeed_noise": 1.0, "alpha_noise": 0.2}),
-)
+        out = {"name": self.name, "wind": self.wind,
+               "start_noise": {k: self.start_noise.get(k, 0.0) for k in NOISE_KEYS}}
+        if self.env:
+            out["env"] = self.env
+        return out
 
 
 # --- ladder files ------------------------------------------------------------------------------
@@ -138,7 +139,7 @@ def parse_levels(data: Any, source: str) -> tuple[Level, ...]:
     levels: list[Level] = []
     for i, item in enumerate(items):
         where = f"{source}: level[{i}]"
-        t = _table(where, item, ("name", "wind", "start_noise"))
+        t = _table(where, item, ("name", "wind", "start_noise", *UNCERTAINTY_KEYS))
         name = t.get("name")
         if not isinstance(name, str) or not name.strip():
             raise LadderError(f"{where}.name must be a non-empty string, got {name!r}")
@@ -150,12 +151,20 @@ def parse_levels(data: Any, source: str) -> tuple[Level, ...]:
         # Finite and >= 0 here; the env checks the upper limits against the run's airspeed.
         noise = {k: _number(f"{where}: start_noise.{k}", v, lambda x: x >= 0,
                             "a half-range >= 0") for k, v in noise_in.items()}
-        levels.append(Level(name, wind, noise))
+        env = {}
+        for key in UNCERTAINTY_KEYS:
+            if key in t:
+                try:
+                    env[key] = BY_NAME[key].check(t[key], f"{where}: {key}")
+                except ValueError as exc:
+                    raise LadderError(str(exc)) from None
+        levels.append(Level(name, wind, noise, env))
     return tuple(levels)
 
 
 def load_levels(path: str | os.PathLike[str]) -> tuple[Level, ...]:
-    path = Path(path)
+    """The levels of a ladder file, or of a named ladder (`LADDER_FILES`)."""
+    path = LADDER_FILES.get(str(path), Path(path))
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
@@ -178,10 +187,10 @@ class Episode:
 
 
 def level_env_kwargs(run_kwargs: dict[str, Any], level: Level) -> dict[str, Any]:
-    """The run's env settings with its disturbances replaced by the level's start noise."""
-    kwargs = {k: v for k, v in run_kwargs.items()
-              if k not in ("wind", "wind_randomisation", *NOISE_KEYS)}
+    """The run's env settings with its disturbances replaced by the level's."""
+    kwargs = {k: v for k, v in run_kwargs.items() if k not in LADDER_KEYS}
     kwargs.update({k: level.start_noise.get(k, 0.0) for k in NOISE_KEYS})
+    kwargs.update(copy.deepcopy(level.env))
     return kwargs
 
 
@@ -228,6 +237,10 @@ def _stats(episodes: list[Episode]) -> dict[str, Any]:
                                 "max": float(r.max()), "mean": float(r.mean())},
             "end_reasons": dict(sorted(Counter(e.end_reason for e in episodes).items())),
             "steps_median": float(np.median([e.steps for e in episodes]))}
+
+
+#: The default ladder, as its file declares it.
+DEFAULT_LADDER: tuple[Level, ...] = load_levels(LADDER_FILE)
 
 
 def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LADDER, *,

@@ -20,11 +20,13 @@ import jsbsim
 import numpy as np
 
 from ..aero import physics
+from ..aero.airframe import NOMINAL, POINT_MASS_ARM_M, SCALE_PROPERTIES, Airframe
 from ..aero.wind import CALM, SEVERITIES, TURB_TYPE, Wind
 from ..paths import AIRCRAFT, jsbsim_root
 
 FT = 0.3048
 LBF = 4.4482216152605
+SLUG_KG = 14.59390294
 STATE_NAMES = ("x", "y", "z", "u", "v", "w", "qx", "qy", "qz", "qw", "p", "q", "r")
 ELEVATOR = "fcs/mxs/elevator-cmd-rad"  # commands; the FCS drives the surfaces from them
 THROTTLE = "fcs/throttle-cmd-norm"
@@ -51,6 +53,9 @@ _COSINE = "atmosphere/cosine-gust/"
 _TURB = ("atmosphere/turb-type", "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
          "atmosphere/turbulence/milspec/severity")
 _GUST_FRAME_NED = 3  # FGWinds::gfLocal
+_KG_TO_LBS = 1.0 / 0.45359237
+_M_TO_IN = 1.0 / 0.0254
+_MASS = ("inertia/mass-slugs", "inertia/iyy-slugs_ft2")
 
 
 class SimulationError(RuntimeError):
@@ -121,8 +126,12 @@ class Simulator:
         self.aircraft = aircraft
         self.integrators = dict(integrators or physics.INTEGRATORS)
         self.h0_ft = physics.START_ALTITUDE_M / FT
+        self._nominal_mass = (0.0, 0.0)
         self.reload()
         self.reset(Start(15.0, 0.0, 0.0))
+        # The nominal mass and pitch inertia, as JSBSim computes them (valid after a run_ic).
+        mass, _, iyy = self.mass_properties()
+        self._nominal_mass = (mass, iyy)
 
     def reload(self) -> None:
         """Load the aircraft into a fresh JSBSim instance (a few ms).
@@ -155,6 +164,15 @@ class Simulator:
         if self.six_dof and not self.has_lateral:
             raise SimulationError(f"aircraft {aircraft!r} has no aileron and rudder: it is the "
                                   "longitudinal-only build")
+        self._scales = {k: pm.get_node(prop, False) for k, (prop, _) in SCALE_PROPERTIES.items()}
+        self._point_masses = [
+            (pm.get_node(f"inertia/pointmass-weight-lbs{f'[{i}]' if i else ''}", False),
+             pm.get_node(f"inertia/pointmass-location-X-inches{f'[{i}]' if i else ''}", False))
+            for i in range(3)]
+        self.has_airframe = all(n is not None for n in self._scales.values()) and all(
+            n is not None for pair in self._point_masses for n in pair)
+        if not hasattr(self, "airframe"):
+            self.airframe: Airframe = NOMINAL
         self._pitch = 0.0  # unwrapped pitch, rad
         self._last_pitch = 0.0
         self._h_start_ft = self.h0_ft
@@ -223,6 +241,7 @@ class Simulator:
             self.set_lateral_controls(start.aileron, start.rudder)
         for name, value in self.integrators.items():
             fdm[name] = value
+        self._apply_airframe()
         # run_ic() seeds the integrators' history from the accelerations of the frame before it,
         # so it runs twice: the second seeds it with this start's own accelerations.
         fdm.run_ic()
@@ -245,6 +264,37 @@ class Simulator:
         self._pitch = self._continuous_pitch()
         self._quat = (0.0, 0.0, 0.0, 1.0)
         return self.state()
+
+    def set_airframe(self, airframe: Airframe) -> None:
+        """Fly this airframe from the next `reset` on (jsbsim_mxs.aero.airframe)."""
+        if not airframe.nominal and not self.has_airframe:
+            raise SimulationError("this aircraft file has no uncertainty properties: run "
+                                  "`jsbsim-mxs generate`")
+        self.airframe = airframe
+
+    def _apply_airframe(self) -> None:
+        # After reset_to_initial_conditions, which puts the declared scale properties back to 1,
+        # and before run_ic, which computes the mass properties the start accelerations use.
+        if not self.has_airframe:
+            return
+        a = self.airframe
+        if a.nominal and not any(w.get_double_value() for w, _ in self._point_masses):
+            for node in self._scales.values():
+                node.set_double_value(1.0)  # exactly as the aircraft file declares
+            return
+        for name, node in self._scales.items():
+            node.set_double_value(getattr(a, name))
+        weights = a.point_masses(*self._nominal_mass)
+        xs = (0.0, POINT_MASS_ARM_M, -POINT_MASS_ARM_M)
+        for (w_node, x_node), w, x in zip(self._point_masses, weights, xs, strict=True):
+            w_node.set_double_value(w * _KG_TO_LBS)
+            x_node.set_double_value(x * _M_TO_IN if w else 0.0)
+
+    def mass_properties(self) -> tuple[float, float, float]:
+        """JSBSim's current mass (kg), CG x aft of the nominal one (m) and Iyy (kg m2)."""
+        fdm = self.fdm
+        return (fdm[_MASS[0]] * SLUG_KG, fdm["inertia/cg-x-in"] * 0.0254,
+                fdm[_MASS[1]] * SLUG_KG * FT**2)
 
     def set_actuator(self, on: bool) -> None:
         """Route the elevator through the aircraft's servo model (lag and rate limit) or not."""

@@ -56,7 +56,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from jsbsim_mxs.aero.wind import WindRanges, parse_wind
+from jsbsim_mxs.envs.options import AIRSPEED_RANGE, OPTIONS
 from jsbsim_mxs.envs.rewards import _PUBLISHED
 from jsbsim_mxs.manoeuvres import (
     Manoeuvre,
@@ -81,7 +81,6 @@ RECIPES = {"A": ("A-recipe", "best_model.zip"), "B": ("B-recipe", "best_model.zi
            "E": ("E-wind", "model.zip"), "F": ("F-recipe", "best_model.zip"),
            "G": ("G-recipe", "best_model.zip")}
 PUBLISHED_AIRSPEEDS = (15.0, 17.5, 20.0, 22.5, 25.0)  # m/s, the paper's trim points
-AIRSPEED_RANGE = (10.0, 25.0)  # m/s, where the trim solver works
 # The published manoeuvres' parameters (v0 is not settable: it stays the published 15 m/s). A
 # config always holds a value for each, the default when unused, as it did before manoeuvres
 # could come from outside the package; other manoeuvres' parameters are held only when used.
@@ -134,48 +133,18 @@ _WAYPOINTS = _Rule(
     lambda v: _seq(v) and all(_seq(p) and len(p) == 2 and all(map(_is_num, p)) for p in v),
     lambda v: tuple((float(x), float(z)) for x, z in v),
 )
-def _is_spec(v: Any) -> bool:
-    return (isinstance(v, str) and v != "") or (isinstance(v, type) and issubclass(v, Manoeuvre))
 
-
-_MANOEUVRE = _Rule("a manoeuvre name, 'package.module:Class' or 'file.py:Class'", _is_spec)
-_MANOEUVRES = _Rule(
-    "a list of manoeuvres (names, 'package.module:Class' or 'file.py:Class')",
-    lambda v: _seq(v) and all(map(_is_spec, v)),
-    tuple,
-)
 _BOOL = _Rule("true or false", lambda v: isinstance(v, bool))
-# Wind specs are checked by jsbsim_mxs.aero.wind itself, whose ValueError names the key at fault.
-_WIND = _Rule("a wind spec table (see jsbsim_mxs.aero.wind)", lambda v: isinstance(v, dict),
-              lambda v: parse_wind(v, "env.wind").to_spec())
-_WIND_RANGES = _Rule("a wind randomisation table (see jsbsim_mxs.aero.wind)",
-                     lambda v: isinstance(v, dict),
-                     lambda v: (WindRanges(v, "env.wind_randomisation"), v)[1])
 # Keys written out (and passed to the env) only when set: published configs stay as they were.
-_OPTIONAL_ENV = {"six_dof": False, "air_data": False, "actuator": False, "wind": {},
-                 "wind_randomisation": {}}
+_OPTIONAL_ENV = {o.name: o.default for o in OPTIONS if o.optional}
 _POSITIVE = _num("a number > 0", lambda v: v > 0)
 _NON_NEGATIVE = _num("a number >= 0", lambda v: v >= 0)
 
 # table -> key -> (default, checker); the order here is the order to_toml writes.
 _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
-    "env": {
-        "six_dof": (False, _BOOL),  # true: jsbsim_mxs/MXS6-v0 (docs/LATERAL.md)
-        "manoeuvre": (None, _MANOEUVRE),
-        "manoeuvres": ((), _MANOEUVRES),
-        "reduced_observation": (False, _Rule("true or false", lambda v: isinstance(v, bool))),
-        # ... then the manoeuvres' parameters, in this place in to_toml ...
-        "start": ("published", _choice("published", "trim")),
-        "airspeed": (15.0, _num("a number within 10..25 (m/s)", lambda v: 10 <= v <= 25)),
-        "airspeed_noise": (0.0, _NON_NEGATIVE),
-        "alpha_noise": (0.0, _NON_NEGATIVE),
-        "gamma_noise": (0.0, _NON_NEGATIVE),
-        "max_steps": (1000, _int(1)),
-        "air_data": (False, _BOOL),
-        "actuator": (False, _BOOL),
-        "wind": ({}, _WIND),
-        "wind_randomisation": ({}, _WIND_RANGES),
-    },
+    # Declared once, with the env's other options, in jsbsim_mxs.envs.options.
+    "env": {o.name: (o.default, _Rule(o.what, o.test, lambda v, o=o: o.check(v, f"env.{o.name}")))
+            for o in OPTIONS if o.config},
     "policy": {
         "depth": (2, _int(1)),
         "width": (64, _int(1)),
