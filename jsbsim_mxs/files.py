@@ -12,14 +12,90 @@ from __future__ import annotations
 import contextlib
 import os
 import secrets
+import stat
 from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import IO
 
 TMP_MARK = ".tmp"
 
 
 class OutputError(ValueError):
     """A destination that cannot be written; the message names the path and why."""
+
+
+class InputError(ValueError):
+    """An input file that cannot be read; the message names the path and why (`why` alone, for
+    callers that name the file their own way)."""
+
+    def __init__(self, path: str | os.PathLike[str], why: str) -> None:
+        super().__init__(f"{path}: {why}")
+        self.path, self.why = str(path), why
+
+
+def open_input(path: str | os.PathLike[str]) -> IO[bytes]:
+    """`path` opened for reading in binary, if it is a regular file. A pipe, device, socket or
+    folder is refused at once: opening a FIFO blocks until a writer appears, reading a device
+    may never end. Every file input of the package goes through here."""
+    file = Path(path)
+    if not str(path):
+        raise InputError("''", "an empty file name was given")
+    try:  # O_NONBLOCK: opening a FIFO returns at once instead of waiting for a writer
+        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise InputError(file, f"cannot read file ({exc.strerror or exc})") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if stat.S_ISDIR(mode):
+            raise InputError(file, "is a folder, not a file")
+        if not stat.S_ISREG(mode):
+            raise InputError(file, "is not a regular file (a pipe, device or socket); give "
+                             "a file")
+        os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def read_input(path: str | os.PathLike[str]) -> bytes:
+    """The bytes of the regular file `path` (see `open_input`)."""
+    with open_input(path) as fh:
+        try:
+            return fh.read()
+        except OSError as exc:
+            raise InputError(path, f"cannot read file ({exc.strerror or exc})") from None
+
+
+def decode_text(data: bytes, path: str | os.PathLike[str]) -> str:
+    """UTF-8 text without a byte-order mark; a bad byte is reported with its line."""
+    data = data.removeprefix(b"\xef\xbb\xbf")  # offsets below are then into `data` itself
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise InputError(path, f"line {line}: not UTF-8 text (byte 0x{data[exc.start]:02x}); "
+                         "save it as UTF-8") from None
+
+
+def read_input_text(path: str | os.PathLike[str]) -> str:
+    """The UTF-8 text of the regular file `path` (a byte-order mark dropped)."""
+    return decode_text(read_input(path), path)
+
+
+def input_lines(path: str | os.PathLike[str]) -> Iterator[str]:
+    """The lines of the regular file `path` as UTF-8 text (a byte-order mark dropped), read one
+    at a time so a file of any length runs in constant memory; a bad byte is reported on its
+    own line. Feed it to csv.reader."""
+    with open_input(path) as fh:
+        for number, raw in enumerate(fh, start=1):
+            if number == 1:
+                raw = raw.removeprefix(b"\xef\xbb\xbf")
+            try:
+                yield raw.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                raise InputError(path, f"line {number}: not UTF-8 text (byte "
+                                 f"0x{raw[exc.start]:02x}); save it as UTF-8") from None
 
 
 def _why_not(path: Path) -> str | None:

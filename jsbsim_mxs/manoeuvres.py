@@ -463,7 +463,8 @@ def _import_target(spec: str, base: Path | None) -> type[Manoeuvre]:
                 path = (base or Path.cwd()) / path
             path = path.resolve()
             if not path.is_file():
-                raise ManoeuvreError(f"manoeuvre {spec!r}: no such file {path}")
+                why = "not a regular file" if path.exists() else "no such file"
+                raise ManoeuvreError(f"manoeuvre {spec!r}: {why} {path}")
             module = _load_file(path)
         else:
             module = importlib.import_module(where)

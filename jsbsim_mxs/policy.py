@@ -55,11 +55,15 @@ def _read_spec(folder: Path) -> dict[str, Any]:
     path = folder / "policy.json"
     if not folder.is_dir():
         raise PolicyError(f"{folder}: no such folder")
+    from .files import InputError, read_input_text
+
+    if not path.exists():
+        raise PolicyError(f"{path}: missing (export the run with `jsbsim-mxs export`)")
     try:
-        spec = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise PolicyError(f"{path}: missing (export the run with `jsbsim-mxs export`)") from None
-    except (OSError, ValueError) as exc:
+        spec = json.loads(read_input_text(path))
+    except InputError as exc:
+        raise PolicyError(str(exc)) from None
+    except ValueError as exc:
         raise PolicyError(f"{path}: not readable JSON ({type(exc).__name__})") from None
     try:
         if spec["format"] != "jsbsim-mxs controller" or spec["version"] != 1:
@@ -78,10 +82,14 @@ def _file(folder: Path, spec: dict[str, Any], name: str) -> bytes:
     if name not in spec["files"]:
         raise PolicyError(f"{folder / 'policy.json'}: lists no {name} (re-export with that "
                           "--format)")
+    from .files import InputError, read_input
+
+    if not path.exists():
+        raise PolicyError(f"{path}: missing")
     try:
-        data = path.read_bytes()
-    except OSError:
-        raise PolicyError(f"{path}: missing") from None
+        data = read_input(path)
+    except InputError as exc:
+        raise PolicyError(str(exc)) from None
     if hashlib.sha256(data).hexdigest() != spec["files"][name]:
         raise PolicyError(f"{path}: sha256 differs from policy.json (changed after export?)")
     return data

@@ -219,13 +219,14 @@ def _check_keys(file: Path, where: str, got: dict[str, Any], expected: tuple[str
 def load_fits(path: str | Path | None = None) -> Fits:
     """Read and validate a fits file (default: the bundled MXS2 fits)."""
     file = Path(path) if path is not None else default_fits_path()
+    from ..files import InputError, decode_text, read_input
+
     try:
-        raw_bytes = file.read_bytes()
-    except OSError as exc:
-        raise FitsError(f"{file}: cannot read fits file ({exc.strerror})") from None
-    try:
-        doc = tomllib.loads(raw_bytes.decode("utf-8-sig"))  # a byte-order mark is not text
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raw_bytes = read_input(file)
+        doc = tomllib.loads(decode_text(raw_bytes, file))  # a byte-order mark is not text
+    except InputError as exc:
+        raise FitsError(f"{file}: {exc.why}") from None
+    except tomllib.TOMLDecodeError as exc:
         raise FitsError(f"{file}: not valid TOML ({exc})") from None
 
     _check_keys(file, "", {k: v for k, v in doc.items()

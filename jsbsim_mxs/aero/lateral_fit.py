@@ -25,6 +25,7 @@ against the raw data and with those offsets removed.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -125,12 +126,14 @@ def default_data_path() -> Path:
 
 
 def read_tunnel(path: str | Path) -> TunnelData:
+    from ..files import InputError, read_input_text
+
     file = Path(path)
-    try:
-        fh = file.open(newline="", encoding="utf-8")
-    except OSError as exc:
-        raise LateralDataError(f"{file}: cannot read ({exc.strerror})") from None
-    with fh:
+    try:  # the whole file is decoded first: a bad byte is named with its line, not mid-parse
+        text = read_input_text(file)
+    except InputError as exc:
+        raise LateralDataError(str(exc)) from None
+    with io.StringIO(text, newline="") as fh:
         reader = csv.DictReader(fh)
         if reader.fieldnames is None:
             raise LateralDataError(f"{file}: empty file")

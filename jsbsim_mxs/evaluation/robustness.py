@@ -164,12 +164,14 @@ def parse_levels(data: Any, source: str) -> tuple[Level, ...]:
 
 def load_levels(path: str | os.PathLike[str]) -> tuple[Level, ...]:
     """The levels of a ladder file, or of a named ladder (`LADDER_FILES`)."""
+    from ..files import InputError, read_input_text
+
     path = LADDER_FILES.get(str(path), Path(path))
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise LadderError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        data = tomllib.loads(read_input_text(path))
+    except InputError as exc:
+        raise LadderError(str(exc)) from None
+    except tomllib.TOMLDecodeError as exc:
         raise LadderError(f"{path}: not valid TOML ({exc})") from None
     return parse_levels(data, str(path))
 

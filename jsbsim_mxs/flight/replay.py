@@ -39,44 +39,47 @@ def iter_controls(path: str | Path, elevator_limit: float = math.radians(30.0)
                   ) -> Iterator[tuple[float, float]]:
     """(elevator rad, throttle) per data row of a CSV with `elevator` and `throttle` columns,
     each checked as it is read; other columns are ignored. Raises ReplayError naming the row."""
+    from ..files import InputError, input_lines
+
     file = Path(path)
+    lines = input_lines(file)
+    reader = csv.reader(lines)
+    line = 0
+    header = None
+    data_row = 0
     try:
-        fh = file.open(newline="", encoding="utf-8-sig")
-    except OSError as exc:
-        raise ReplayError(f"{file}: cannot read ({exc.strerror})") from None
-    with fh:
-        reader = csv.reader(fh)
-        line = 0
-        try:
-            header = None
-            for row in reader:
-                line += 1
-                if header is None:
-                    header = [c.strip() for c in row]
-                    if not any(header):
-                        raise ReplayError(
-                            f"{file}: empty file (expected a header with elevator,throttle)")
-                    for col in COLUMNS:
-                        if header.count(col) > 1:
-                            raise ReplayError(f"{file}: duplicate column {col!r} in the header")
-                        if col not in header:
-                            raise ReplayError(f"{file}: missing column {col!r} (header: "
-                                              f"{_show(','.join(header), 80)})")
-                    idx = [header.index(c) for c in COLUMNS]
-                    data_row = 0
-                    continue
-                if not any(cell.strip() for cell in row):
-                    continue
-                data_row += 1
-                yield _parse(file, data_row, row, idx, elevator_limit)
-        except csv.Error as exc:
-            raise ReplayError(f"{file}: line {line + 1}: not readable as CSV ({exc})") from None
-        except UnicodeDecodeError:
-            raise ReplayError(f"{file}: line {line + 1}: not UTF-8 text") from None
-        if header is None:
-            raise ReplayError(f"{file}: empty file (expected a header with elevator,throttle)")
-        if data_row == 0:
-            raise ReplayError(f"{file}: no data rows after the header")
+        for row in reader:
+            line += 1
+            if header is None:
+                header = [c.strip() for c in row]
+                if not any(header):
+                    raise ReplayError(
+                        f"{file}: empty file (expected a header with elevator,throttle)")
+                for col in COLUMNS:
+                    if header.count(col) > 1:
+                        raise ReplayError(f"{file}: duplicate column {col!r} in the header")
+                    if col not in header:
+                        raise ReplayError(f"{file}: missing column {col!r} (header: "
+                                          f"{_show(','.join(header), 80)})")
+                idx = [header.index(c) for c in COLUMNS]
+                continue
+            if not any(cell.strip() for cell in row):
+                continue
+            data_row += 1
+            if len(row) > len(header):  # a lost separator or a merged row: not what was meant
+                raise ReplayError(f"{file}: row {data_row} has {len(row)} cells, the header "
+                                  f"{len(header)}")
+            yield _parse(file, data_row, row, idx, elevator_limit)
+    except csv.Error as exc:
+        raise ReplayError(f"{file}: line {line + 1}: not readable as CSV ({exc})") from None
+    except InputError as exc:
+        raise ReplayError(str(exc)) from None
+    finally:
+        lines.close()
+    if header is None:
+        raise ReplayError(f"{file}: empty file (expected a header with elevator,throttle)")
+    if data_row == 0:
+        raise ReplayError(f"{file}: no data rows after the header")
 
 
 def _parse(file: Path, i: int, row: list[str], idx: list[int],

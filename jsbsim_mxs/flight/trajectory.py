@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..files import atomic_path
+from ..files import InputError, atomic_path, input_lines
 
 COLUMNS: tuple[str, ...] = (
     "time", "x", "y", "z", "u", "v", "w", "qx", "qy", "qz", "qw",
@@ -119,11 +119,10 @@ def read_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     """Read a trajectory CSV into float arrays (``manoeuvre`` str, ``segment`` int)."""
     where = str(path)
     try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            lines = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise TrajectoryError(f"{where}: no such file") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        lines = list(csv.reader(input_lines(path)))
+    except InputError as exc:
+        raise TrajectoryError(str(exc)) from None
+    except csv.Error as exc:
         raise TrajectoryError(f"{where}: cannot read: {exc}") from None
     if not lines or not any(cell.strip() for cell in lines[0]):
         raise TrajectoryError(f"{where}: empty file (no header)")

@@ -603,11 +603,12 @@ def _parse_toml(text: str, where: str) -> dict[str, Any]:
 
 
 def _read(path: str | os.PathLike[str], where: str) -> str:
-    try:
-        # utf-8-sig: a byte-order mark (as some Windows editors write) is not part of the text
-        return Path(path).read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as e:
-        raise ConfigError(f"{where}: cannot read file: {e}") from e
+    from ..files import InputError, read_input_text
+
+    try:  # a byte-order mark (as some Windows editors write) is not part of the text
+        return read_input_text(path)
+    except InputError as e:
+        raise ConfigError(f"{where}: {e.why}") from None
 
 
 def load_config(path: str | os.PathLike[str], *, where: str | None = None) -> RunConfig:

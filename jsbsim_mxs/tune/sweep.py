@@ -312,10 +312,12 @@ def load_sweep(path: str | Path) -> Sweep:
     def fail(message: str) -> None:
         raise SweepError(f"{where}: {message}")
 
+    from ..files import InputError, read_input_text
+
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SweepError(f"{where}: cannot read file: {exc}") from None
+        text = read_input_text(path)
+    except InputError as exc:
+        raise SweepError(f"{where}: {exc.why}") from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
