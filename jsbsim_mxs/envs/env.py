@@ -95,6 +95,7 @@ from __future__ import annotations
 
 import math
 import operator
+from collections import deque
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
@@ -125,6 +126,7 @@ _RESET_OPTIONS = ("state", "manoeuvre", "wind")
 _START_KEYS = ("u", "w", "theta", "q", "elevator", "throttle")
 MAX_ANGLE_NOISE = opts.MAX_ANGLE_NOISE
 AIRSPEED_RANGE = opts.AIRSPEED_RANGE
+_NOISE_BLOCK = 256  # steps of sensor noise drawn at once
 _REAL_KINDS = "fiu"  # numpy dtype kinds accepted in actions: float, signed and unsigned int
 
 
@@ -289,6 +291,7 @@ class MXSEnv(gym.Env):
         self._bias_sigma = self._sensor_vector(1, self.sensor_bias)
         self._bias = np.zeros(len(obs_names))
         self._noise_rng: np.random.Generator | None = None
+        self._noise_rows, self._noise_at = np.zeros((0, len(obs_names)), np.float32), 0
         self.observation_space = gym.spaces.Box(low.astype(np.float32), high.astype(np.float32),
                                                 dtype=np.float32)
         n_obs = len(high)
@@ -323,7 +326,7 @@ class MXSEnv(gym.Env):
         self.sensor_noise = o["sensor_noise"].check(named["sensor_noise"])
         self.sensor_bias = o["sensor_bias"].check(named["sensor_bias"])
         self._latency = self.latency_range[0]
-        self._queue: list[tuple[float, float]] = []
+        self._queue: deque[tuple[float, float]] = deque()
 
     def _sensor_vector(self, which: int, multiple: float) -> np.ndarray | None:
         """Per-element sigma of the noise (which=0) or bias (1) at `multiple` x typical."""
@@ -337,11 +340,16 @@ class MXSEnv(gym.Env):
         observation space."""
         if self._noise_rng is None:
             return obs
-        out = obs + self._bias
-        if self._sensor_sigma is not None:
-            out = out + self._sensor_sigma * self._noise_rng.standard_normal(len(out))
+        if self._noise_at == len(self._noise_rows):
+            # Drawn a block at a time: one generator call per 256 steps, not one per step.
+            rows = np.broadcast_to(self._bias, (_NOISE_BLOCK, len(self._bias))).copy()
+            if self._sensor_sigma is not None:
+                rows += self._sensor_sigma * self._noise_rng.standard_normal(rows.shape)
+            self._noise_rows, self._noise_at = rows.astype(np.float32), 0
+        obs += self._noise_rows[self._noise_at]
+        self._noise_at += 1
         space = self.observation_space
-        return np.clip(out, space.low, space.high).astype(np.float32)
+        return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
 
     def _draw_uncertainty(self) -> None:
         # Drawn after the start and the wind, and only for the options set, so the nominal
@@ -358,6 +366,7 @@ class MXSEnv(gym.Env):
             self._noise_rng = np.random.default_rng(int(rng.integers(2**63 - 1)))
             self._bias = (self._bias_sigma * self._noise_rng.standard_normal(len(self._bias))
                           if self._bias_sigma is not None else np.zeros(len(self._bias)))
+            self._noise_rows, self._noise_at = np.zeros((0, len(self._bias)), np.float32), 0
 
     # --- helpers -----------------------------------------------------------------------------
     def _make_simulator(self, root: str | None) -> Simulator:
@@ -471,7 +480,7 @@ class MXSEnv(gym.Env):
         self.sim.set_actuator(self.actuator)
         self._elevator, self._throttle = start.elevator, start.throttle
         # The actions still in flight at the start: hold the elevator, keep the start throttle.
-        self._queue = [(0.0, start.throttle)] * self._latency
+        self._queue = deque([(0.0, start.throttle)] * self._latency)
         self._steps = 0
         self._ended = False
         self.rewards[self._current].reset()
@@ -492,7 +501,7 @@ class MXSEnv(gym.Env):
         rate = min(max(rate, -MAX_RATE), MAX_RATE)
         if self._latency:  # the action chosen `latency` steps ago acts now
             self._queue.append((rate, throttle))
-            rate, throttle = self._queue.pop(0)
+            rate, throttle = self._queue.popleft()
         self._throttle = min(max(throttle, 0.0), 1.0)
         self._elevator = min(max(self._elevator + rate * physics.CONTROL_DT, -MAX_ELEVATOR),
                              MAX_ELEVATOR)

@@ -15,6 +15,11 @@ from ..aero import physics
 
 START = dict(u=15.0, w=0.54, theta=0.036, elevator=-0.068, throttle=0.243)
 MODERATE = {"turbulence": {"model": "dryden", "severity": "moderate"}}
+# The uncertain aircraft of the outdoor condition without its wind: a drawn airframe, latency and
+# sensor errors, against the nominal calm env (jsbsim_mxs.envs.options).
+UNCERTAIN = dict(airframe_randomisation={"mass": [0.9, 1.1], "cg_x": [-0.01, 0.01],
+                                         "lift": [0.9, 1.1], "thrust": [0.9, 1.1]},
+                 latency=[0, 2], sensor_noise=1.0, sensor_bias=1.0)
 
 
 def _raw_frames_per_s(sim, seconds: float) -> float:
@@ -79,16 +84,18 @@ def run(seconds: float = 3.0, trials: int = 5) -> dict[str, float]:
     sim = Simulator()
     calm = MXSEnv("descent")
     turbulent = MXSEnv("descent", wind=MODERATE)
+    uncertain = MXSEnv("descent", **UNCERTAIN)
     rng = np.random.default_rng(0)
     actions = [np.array(a, dtype=np.float32) for a in
                rng.uniform(calm.action_space.low, calm.action_space.high, size=(4096, 2))]
     frames = physics.FRAMES_PER_STEP
     each = seconds / trials
-    raw, steps, turb, overhead = [], [], [], []
+    raw, steps, turb, unc, overhead = [], [], [], [], []
     for _ in range(trials):
         raw.append(_raw_frames_per_s(sim, each))
         steps.append(_env_steps_per_s(calm, actions, each))
         turb.append(_env_steps_per_s(turbulent, actions, each))
+        unc.append(_env_steps_per_s(uncertain, actions, each))
         # JSBSim's share of an env step, from the raw trial just before it.
         overhead.append((frames / raw[-1]) * steps[-1])
     med = statistics.median
@@ -99,6 +106,8 @@ def run(seconds: float = 3.0, trials: int = 5) -> dict[str, float]:
         "env_steps_per_s": round(med(steps), 1),
         "env_steps_per_s_moderate_turbulence": round(med(turb), 1),
         "turbulence_ratio": round(med(t / c for t, c in zip(turb, steps, strict=True)), 3),
+        "env_steps_per_s_uncertain": round(med(unc), 1),
+        "uncertain_ratio": round(med(u / c for u, c in zip(unc, steps, strict=True)), 3),
         "overhead": round(med(overhead), 3),
         "overhead_range": [round(min(overhead), 3), round(max(overhead), 3)],
         "trials": trials,
