@@ -10,7 +10,8 @@ Importing the package registers with Gymnasium:
   spaces.
 - `jsbsim_mxs/MXS6-v0`: the six-degree-of-freedom environment (docs/LATERAL.md).
 
-All have `max_episode_steps` = the env's own step limit (1000 = 10 s).
+None has a `max_episode_steps` (a TimeLimit): the env ends its own episodes at its `max_steps`
+(1000 = 10 s unless set), so `gym.make(id, max_steps=2000)` flies 2000 steps.
 
 It also registers the four published manoeuvres and the 6-DoF `roll` with the manoeuvre API
 (`jsbsim_mxs.manoeuvres`, docs/MANOEUVRE-API.md).
@@ -56,13 +57,11 @@ def _register() -> None:
     if "jsbsim_mxs/MXS-v0" not in registry:
         register(id="jsbsim_mxs/MXS-v0", entry_point=entry)
     if "jsbsim_mxs/MXS6-v0" not in registry:
-        register(id="jsbsim_mxs/MXS6-v0", entry_point="jsbsim_mxs.envs.env6:MXS6Env",
-                 max_episode_steps=1000)
+        register(id="jsbsim_mxs/MXS6-v0", entry_point="jsbsim_mxs.envs.env6:MXS6Env")
     for manoeuvre, label in MANOEUVRE_IDS.items():
         env_id = f"jsbsim_mxs/{label}-v0"
         if env_id not in registry:
-            register(id=env_id, entry_point=entry, kwargs={"manoeuvre": manoeuvre},
-                     max_episode_steps=1000)
+            register(id=env_id, entry_point=entry, kwargs={"manoeuvre": manoeuvre})
     from .training.config import PRESETS, load_preset_env, preset_env_id
 
     for name in PRESETS:
@@ -71,8 +70,7 @@ def _register() -> None:
             cfg = load_preset_env(name)
             kwargs = cfg.env_kwargs()
             # The preset's env (MXS-v0, or MXS6-v0 for six_dof) with its settings as kwargs.
-            register(id=env_id, entry_point=registry[cfg.env_id()].entry_point, kwargs=kwargs,
-                     max_episode_steps=int(kwargs.get("max_steps", 1000)))
+            register(id=env_id, entry_point=registry[cfg.env_id()].entry_point, kwargs=kwargs)
 
 
 _register()

@@ -42,6 +42,26 @@ def _number(option: str, value: float, lo: float, hi: float, unit: str = "") -> 
     return value
 
 
+def _check_finite(files: dict[Path, bytes]) -> None:
+    """Every number in the generated XML is finite: fits that pass their checks could still
+    overflow a table to inf or NaN, and JSBSim would then abort every later command."""
+    from lxml import etree
+
+    for path, content in files.items():
+        root = etree.fromstring(content)
+        for el in root.iter():
+            if not isinstance(el.tag, str):
+                continue  # comments carry the description, not numbers
+            for token in (el.text or "").replace(",", " ").split():
+                try:
+                    bad = not math.isfinite(float(token))
+                except ValueError:
+                    continue
+                if bad:
+                    raise UsageError(f"{path.name}: <{el.tag}> (line {el.sourceline}) would hold "
+                                     f"{token}: the fits overflow; nothing was written")
+
+
 def cmd_generate(args: argparse.Namespace) -> int:
     from .aero import xml
     from .files import make_folder, write_all
@@ -53,6 +73,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
         raise UsageError(f"--root {root}: is not a folder")
     if args.check:
         files = xml.generated_files(fits, root)
+        _check_finite(files)
         stale = [p for p, c in files.items() if not p.is_file() or p.read_bytes() != c]
         for p in stale:
             print(f"stale: {p} (run `jsbsim-mxs generate` to regenerate)", file=sys.stderr)
@@ -66,6 +87,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     make_folder(root)
     try:
         files = xml.generated_files(fits, root)  # everything is built before anything is written
+        _check_finite(files)
         changed = {p: c for p, c in files.items() if not (p.is_file() and p.read_bytes() == c)}
         write_all(changed)  # every destination checked and staged first: all files or none
     except BaseException:
@@ -90,6 +112,10 @@ def cmd_fit_lateral(args: argparse.Namespace) -> int:
         raise UsageError(f"no --data given and the shared tunnel file {data} is not there")
     fits_path = Path(args.fits) if args.fits else default_fits_path()
     fits = load_fits(fits_path)
+    if args.out_figures is not None:  # refused now, not after the fit
+        from .files import check_output_folder
+
+        check_output_folder(args.out_figures)
 
     def progress(iteration: int, cost: float) -> None:
         print(f"  iteration {iteration:3d}: weighted cost {cost:.6g}", file=sys.stderr, flush=True)
@@ -110,16 +136,23 @@ def cmd_fit_lateral(args: argparse.Namespace) -> int:
     if args.write:
         alpha = fits.published_trim(15.0).alpha_deg
         section = lateral_fit.toml_section(report.params, data.name, alpha)
-        text = lateral_fit.replace_section(fits_path.read_text(encoding="utf-8"), section)
-        from .files import temp_name, write_atomic
+        from .files import read_input_text, temp_name, write_atomic
 
+        old = read_input_text(fits_path)
+        try:
+            text = lateral_fit.replace_section(old, section)
+        except lateral_fit.LateralDataError as exc:
+            raise UsageError(f"--write: {fits_path}: {exc}") from None
         load_check = temp_name(fits_path, ".toml")
         try:  # the new file must load before it replaces the old one
             load_check.write_text(text, encoding="utf-8")
             load_fits(load_check)
+        except FitsError as exc:  # named as the file it would have become, not the temporary
+            raise UsageError(f"--write: {str(exc).replace(str(load_check), str(fits_path))} (in "
+                             "the file as it would be written; nothing was written)") from None
         finally:
             load_check.unlink(missing_ok=True)
-        if text == fits_path.read_text(encoding="utf-8"):
+        if text == old:
             print(f"unchanged {fits_path}", file=sys.stderr)
         else:
             write_atomic(fits_path, text)
@@ -233,14 +266,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from .deploy.export import export_run, parse_formats
+    from .deploy.export import check_export_folder, export_run, parse_formats
 
     formats = parse_formats(args.format)  # checked before the (slow) model load
-    out = Path(args.out)
-    model = "best_model.zip" if args.best else "model.zip"
-    print(f"exporting {args.run}/{model} as {', '.join(formats)} + policy.json (checked against "
-          "SB3)")
+    out = check_export_folder(args.out)
     files = export_run(Path(args.run), out, formats, best=args.best)
+    model = "best_model.zip" if args.best else "model.zip"
+    print(f"exported {args.run}/{model} as {', '.join(formats)} + policy.json, each checked "
+          "against SB3")
     print(f"wrote {out}: " + ", ".join(f"{name} ({sha[:12]})" for name, sha in files.items()))
 
 
@@ -367,8 +400,26 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _empty_values(parser: argparse.ArgumentParser, args: argparse.Namespace) -> str | None:
+    """The first option given an empty string: `--out ''` would otherwise mean the default (or
+    the working folder) without a word."""
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for action in sub.choices[args.command]._actions:
+        value = getattr(args, action.dest, None)
+        values = value if isinstance(value, list) else [value]
+        if any(isinstance(v, str) and not v.strip() for v in values):
+            return action.option_strings[-1] if action.option_strings else action.dest
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    empty = _empty_values(parser, args)
+    if empty is not None:
+        print(f"jsbsim-mxs {args.command}: error: {empty} is empty; give a value",
+              file=sys.stderr)
+        return 2
     # The command line as typed, for the run folder's record.
     args.argv = ["jsbsim-mxs", *argv] if argv is not None else list(sys.argv)
     from .deploy.export import ExportError

@@ -13,6 +13,7 @@ import contextlib
 import os
 import secrets
 import stat
+import tempfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import IO
@@ -113,10 +114,40 @@ def _why_not(path: Path) -> str | None:
 
 def check_output(path: str | os.PathLike[str]) -> Path:
     """`path` as a Path if it may be written (absent, or an existing regular file)."""
+    if not str(path):
+        raise OutputError("an empty output path was given")
     out = Path(path)
     why = _why_not(out)
     if why:
         raise OutputError(f"{out}: {why}")
+    return out
+
+
+def check_output_folder(path: str | os.PathLike[str], *, empty: bool = False) -> Path:
+    """`path` as a Path if a folder can be made or written there: it is a folder (an empty one
+    with `empty`) or can be created. Whether it can is tried, by making and removing a hidden
+    folder in the nearest existing one (a read-only disk, /proc and the like refuse it)."""
+    if not str(path):
+        raise OutputError("an empty output folder was given")
+    out = Path(path)
+    if out.is_symlink() and not out.exists():
+        raise OutputError(f"{out}: is a broken symbolic link")
+    if out.exists():
+        if not out.is_dir():
+            raise OutputError(f"{out}: exists and is not a folder")
+        if empty and any(out.iterdir()):
+            raise OutputError(f"{out}: already exists and is not empty")
+        probe = out
+    else:
+        probe = out.parent
+        while not probe.exists() and not probe.is_symlink() and probe != probe.parent:
+            probe = probe.parent
+        if not probe.is_dir():
+            raise OutputError(f"{out}: cannot be created: {probe} is not a folder")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".probe-", suffix=TMP_MARK, dir=probe))
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot be written ({exc.strerror or exc})") from None
     return out
 
 

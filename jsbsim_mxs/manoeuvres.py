@@ -124,6 +124,27 @@ class Outcome:
     success: bool = False
     missed: str | None = None
 
+    def __post_init__(self) -> None:
+        # Cheap checks (one Outcome per step): a NaN reward or a 'no' that reads as True would
+        # otherwise reach the agent, or the episode's end, silently.
+        try:
+            finite = not isinstance(self.reward, bool | str) and math.isfinite(self.reward)
+        except TypeError:
+            finite = False
+        if not finite:
+            raise ManoeuvreError(f"Outcome.reward must be a finite number, got {self.reward!r}")
+        for name in ("terminated", "success"):
+            v = getattr(self, name)
+            if not (isinstance(v, bool) or type(v).__name__ == "bool_"):
+                raise ManoeuvreError(f"Outcome.{name} must be True or False, got {v!r}")
+        for name in ("reason", "missed"):
+            if getattr(self, name) is not None and not isinstance(getattr(self, name), str):
+                raise ManoeuvreError(f"Outcome.{name} must be a string or None, got "
+                                     f"{getattr(self, name)!r}")
+        if not isinstance(self.terms, dict):
+            raise ManoeuvreError(f"Outcome.terms must be a dict of name -> number, got "
+                                 f"{self.terms!r}")
+
 
 class ManoeuvreError(ValueError):
     """A manoeuvre that cannot be found or built; the message names the manoeuvre and key."""
@@ -317,6 +338,29 @@ class Manoeuvre(abc.ABC):
     def step(self, s: StepState) -> Outcome:
         """Reward, end condition and (on the end) success for the state reached by one step."""
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        step = cls.__dict__.get("step")
+        if step is None or getattr(step, "__isabstractmethod__", False):
+            return
+
+        def checked_step(self: Manoeuvre, s: StepState) -> Outcome:
+            try:
+                out = step(self, s)
+            except ManoeuvreError as exc:  # an Outcome built wrong: name whose it is
+                if str(exc).startswith("Outcome."):
+                    raise ManoeuvreError(f"manoeuvre {_label(self)!r}: step: {exc}") from None
+                raise
+            if not isinstance(out, Outcome):
+                raise ManoeuvreError(f"manoeuvre {_label(self)!r}: step returned "
+                                     f"{_brief(out)}, not an Outcome")
+            return out
+
+        checked_step.__wrapped__ = step  # type: ignore[attr-defined]
+        for attr in ("__name__", "__qualname__", "__doc__", "__module__"):
+            setattr(checked_step, attr, getattr(step, attr))
+        cls.step = checked_step  # type: ignore[method-assign]
+
     def marks(self) -> dict[str, list[tuple[float, ...]]]:
         """What to draw on the side-view figure: ``{"waypoints": [(x, z), ...], "obstacles":
         [(x0, z0, x1, z1), ...]}`` in metres from the start; either key may be left out."""
@@ -348,6 +392,15 @@ def _same_class(a: type, b: type) -> bool:
                 and inspect.getsourcefile(a) == inspect.getsourcefile(b) is not None)
     except TypeError:
         return False
+
+
+def _label(m: Manoeuvre) -> str:
+    return getattr(type(m), "name", type(m).__qualname__)
+
+
+def _brief(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:60] + "..."
 
 
 def _check_class(cls: Any, where: str) -> type[Manoeuvre]:
@@ -396,6 +449,8 @@ def _add(name: str, target: type[Manoeuvre] | str, *, portable: bool, replace: b
     if isinstance(target, str) and ":" not in target:
         raise ManoeuvreError(f"manoeuvre {name!r}: target must be 'package.module:Class' or "
                              f"'file.py:Class', got {target!r}")
+    if not isinstance(target, str):
+        _check_class(target, f"register_manoeuvre({name!r}, {_brief(target)})")
     old = _REGISTRY.get(name)
     if old is not None and not replace:
         same = old.target == target or (

@@ -27,6 +27,18 @@ def _usage(message: str) -> Exception:
     return UsageError(message)
 
 
+MAX_SEED = 2**32 - 1  # numpy's seeds
+
+
+def _check_seeds(seed: int, episodes: int = 1) -> None:
+    """Episodes are seeded SEED, SEED+1, ...: all of them must be numpy seeds."""
+    if episodes < 1:
+        raise _usage(f"--episodes must be >= 1, got {episodes}")
+    if not 0 <= seed <= MAX_SEED - (episodes - 1):
+        raise _usage(f"--seed must be in 0..{MAX_SEED - (episodes - 1):,} (episodes are seeded "
+                     f"SEED, SEED+1, ... up to {MAX_SEED:,}), got {seed}")
+
+
 def _parse_set(items: list[str]) -> dict[str, Any]:
     out = {}
     for item in items:
@@ -55,7 +67,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         run = Path(args.resume)
         resume_run(run, steps=args.steps, progress=not args.no_progress, argv=args.argv)
         _evaluate_after(run, args)
-        print(f"finished {run}")
+        _say_finished(run)
         return 0
     base = load_config(args.config) if args.config else load_preset(args.preset or "E")
     overrides = {key: getattr(args, opt) for opt, key in OVERRIDES.items()
@@ -68,11 +80,20 @@ def cmd_train(args: argparse.Namespace) -> int:
         cfg = cfg.with_overrides({"description": describe_changes(base, cfg)},
                                  source="command line")
     label = args.preset or ("run" if args.config else "E")
+    if args.out == "":
+        raise _usage("--out is empty; give a run folder (or leave --out out for runs/<name>)")
     out = Path(args.out) if args.out else Path("runs") / time.strftime(f"{label}-%Y%m%d-%H%M%S")
     train(cfg, out, progress=not args.no_progress, argv=args.argv)  # says what it trains
     _evaluate_after(out, args)
-    print(f"finished {out}: model.zip, best_model.zip, config.toml, metadata.json, eval/")
+    _say_finished(out)
     return 0
+
+
+def _say_finished(run: Path) -> None:
+    """What the run folder holds now (--no-eval or eval_every = 0 leave some out)."""
+    names = [n for n in ("model.zip", "best_model.zip", "config.toml", "metadata.json")
+             if (run / n).is_file()] + (["eval/"] if (run / "eval").is_dir() else [])
+    print(f"finished {run}: {', '.join(names)}")
 
 
 def _evaluate_after(run: Path, args: argparse.Namespace) -> None:
@@ -113,6 +134,7 @@ def cmd_status(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from .evaluation.evaluate import evaluate_run
 
+    _check_seeds(args.seed, args.episodes)
     noise = {"airspeed_noise": args.airspeed_noise, "alpha_noise": args.alpha_noise,
              "gamma_noise": args.gamma_noise}
     if args.noise:
@@ -150,6 +172,7 @@ def cmd_link(args: argparse.Namespace) -> int:
         raise _usage("--sequence needs at least one manoeuvre, e.g. descent,hover")
     if not all(names):
         raise _usage(f"--sequence has an empty name: {args.sequence!r}")
+    _check_seeds(args.seed, len(names))
     result = link_run(Path(args.run), names, seed=args.seed, best=args.best)
     print(json.dumps({k: result[k] for k in ("sequence", "csv", "figures")}))
     return 0
@@ -162,10 +185,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         print(f"jsbsim-mxs robustness: error: {message}", file=sys.stderr)
         return 2
 
-    if args.episodes < 1:
-        return fail(f"--episodes must be >= 1, got {args.episodes}")
-    if args.seed < 0:
-        return fail(f"--seed must be >= 0, got {args.seed}")
+    _check_seeds(args.seed, args.episodes)
     run = Path(args.run)
     try:
         if args.levels and args.levels != "default":

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import jsbsim_mxs
@@ -18,6 +19,7 @@ from jsbsim_mxs.training.config import (
     RL_ZOO3_FILE,
     load_preset,
     preset_env_id,
+    rl_zoo3_unsupported,
     rl_zoo3_yaml,
 )
 
@@ -28,7 +30,7 @@ REPO = Path(__file__).resolve().parent.parent
 def test_one_id_per_manoeuvre(manoeuvre: str) -> None:
     env = gym.make(f"jsbsim_mxs/{jsbsim_mxs.MANOEUVRE_IDS[manoeuvre]}-v0")
     _, info = env.reset(seed=0)
-    assert info["manoeuvre"] == manoeuvre and env.spec.max_episode_steps == 1000
+    assert info["manoeuvre"] == manoeuvre and env.spec.max_episode_steps is None
     assert env.observation_space.shape == (13,)
     env.close()
 
@@ -37,7 +39,7 @@ def test_one_id_per_manoeuvre(manoeuvre: str) -> None:
 def test_one_id_per_preset_with_its_env_settings(name: str) -> None:
     kwargs = load_preset(name).env_kwargs()
     spec = gym.spec(preset_env_id(name))
-    assert spec.kwargs == kwargs and spec.max_episode_steps == kwargs["max_steps"]
+    assert spec.kwargs == kwargs and spec.max_episode_steps is None  # the env's max_steps ends
     env = gym.make(preset_env_id(name))  # no kwargs: what rl-zoo3's evaluation env does
     obs, _ = env.reset(seed=0)
     n = ((7 if kwargs["reduced_observation"] else 13) + len(kwargs.get("manoeuvres", ()))
@@ -46,17 +48,37 @@ def test_one_id_per_preset_with_its_env_settings(name: str) -> None:
     env.close()
 
 
+@pytest.mark.parametrize("env_id", ["jsbsim_mxs/Climb-v0", preset_env_id("E")])
+def test_an_id_honours_max_steps(env_id: str) -> None:
+    # No registered TimeLimit cuts the episode before the env's own max_steps does.
+    env = gym.make(env_id, max_steps=1200, x_lim=1000.0)
+    _, info = env.reset(seed=0)
+    hold = np.array([0.0, info["throttle"]], dtype=np.float32)  # trim throttle, elevator held
+    steps, done = 0, False
+    while not done:
+        _, _, terminated, truncated, info = env.step(hold)
+        steps += 1
+        done = terminated or truncated
+    assert steps == 1200 and truncated and info.get("end_reason", "max_steps") == "max_steps"
+    env.close()
+
+
 def test_rl_zoo3_file_matches_the_presets() -> None:
     yaml = pytest.importorskip("yaml")
     assert RL_ZOO3_FILE.read_text(encoding="utf-8") == rl_zoo3_yaml(), (
         "stale: run python tools/rl_zoo3_yaml.py")
     table = yaml.safe_load(RL_ZOO3_FILE.read_text(encoding="utf-8"))
-    assert sorted(table) == sorted(preset_env_id(p) for p in PUBLISHED_PRESETS)
-    for name in PUBLISHED_PRESETS:
+    expressible = [p for p in PRESETS if not rl_zoo3_unsupported(load_preset(p))]
+    assert set(PUBLISHED_PRESETS) <= set(expressible)
+    assert {"A-recipe", "B-recipe", "C-recipe", "D-recipe"} <= set(expressible)
+    assert sorted(table) == sorted(preset_env_id(p) for p in expressible)
+    for name in expressible:
         cfg, entry = load_preset(name), table[preset_env_id(name)]
         assert entry["n_timesteps"] == cfg.train["timesteps"]
         assert entry["policy"] == "MlpPolicy"
         for key, value in cfg.ppo.items():
+            if key == "learning_rate" and cfg.train["lr_schedule"] == "linear":
+                value = f"lin_{value!r}"
             assert entry[key] == value, (name, key)
         layers = [cfg.policy["width"]] * cfg.policy["depth"]
         assert f"pi={layers}" in entry["policy_kwargs"]

@@ -99,6 +99,16 @@ RANGES = {
     ("elevator", "limit_deg"): (0.1, 90.0),
     ("wing_drag", "blend_deg"): (0.1, 179.9),
 }
+#: Every other number of the file (coefficients, angles in degrees, airspeeds) lies within
+#: +-MAX_MAGNITUDE: the largest published one is 219 (an elevator cubic term); 1e200 would make
+#: JSBSim's tables inf and NaN.
+MAX_MAGNITUDE = 1000.0
+#: Drag of a flat plate and the tail's minimum drag are never negative; the lift slopes of wing
+#: and tail are positive (a wing that lifts less the more it is inclined is not a wing).
+NON_NEGATIVE = (("wing_drag", "flat_plate_cd"), ("tail_drag", "flat_plate_cd"),
+                ("tail_drag", "minimum_cd"), ("tail_drag", "inner_gain"),
+                ("tail_drag", "middle_gain"))
+POSITIVE_SLOPES = (("wing_lift", "cla"), ("tail_lift", "slope"), ("wing_lift", "flat_plate_slope"))
 # Logistic sharpness k of H(x, p, k): a step needs k > 0 (k <= 0 turns it over or flat).
 SHARPNESS = (
     ("smooth_step", "default_sharpness"), ("wing_lift", "stall_sharpness"),
@@ -341,6 +351,21 @@ def _check_physics(file: Path, sec: dict[str, Section]) -> None:
         v = get(section, key)
         if not lo <= v <= hi:
             fail(f"{section}.{key}", f"must be within {lo:g}..{hi:g}, got {v!r}")
+    for section, table in sec.items():
+        for key, value in table.as_dict().items():
+            if (section, key) in RANGES:
+                continue
+            for i, v in enumerate(value if isinstance(value, tuple) else (value,)):
+                if abs(v) > MAX_MAGNITUDE:
+                    where = f"{section}.{key}" + (f"[{i}]" if isinstance(value, tuple) else "")
+                    fail(where, f"must be within -{MAX_MAGNITUDE:g}..{MAX_MAGNITUDE:g} (a "
+                         f"coefficient, angle or airspeed of a small aircraft), got {v!r}")
+    for section, key in NON_NEGATIVE:
+        if get(section, key) < 0:
+            fail(f"{section}.{key}", f"must be >= 0 (a drag), got {get(section, key)!r}")
+    for section, key in POSITIVE_SLOPES:
+        if get(section, key) <= 0:
+            fail(f"{section}.{key}", f"must be > 0 (a lift slope), got {get(section, key)!r}")
     for section, key in SHARPNESS:
         if get(section, key) <= 0:
             fail(f"{section}.{key}", f"must be > 0 (a logistic step's sharpness), got "

@@ -27,7 +27,8 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Callable
+import re
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -125,6 +126,25 @@ def default_data_path() -> Path:
     return jsbsim_root().parent / "shared" / "wind_tunnel" / "mxs2_lateral.csv"
 
 
+def _short(text: str, limit: int = 40) -> str:
+    return repr(text) if len(text) <= limit else f"{text[:limit]!r}... ({len(text):,} chars)"
+
+
+def _rows(reader: csv.DictReader, file: Path) -> Iterator[tuple[int, dict[str, str]]]:
+    """(line, row) of a DictReader, a malformed line (a field beyond csv's limit, a stray
+    quote) reported by its line."""
+    rows = iter(reader)
+    while True:
+        try:
+            row = next(rows)
+        except StopIteration:
+            return
+        except csv.Error as exc:
+            raise LateralDataError(f"{file}: line {reader.line_num}: not readable as CSV "
+                                   f"({exc})") from None
+        yield reader.line_num, row
+
+
 def read_tunnel(path: str | Path) -> TunnelData:
     from ..files import InputError, read_input_text
 
@@ -140,8 +160,11 @@ def read_tunnel(path: str | Path) -> TunnelData:
         missing = [c for c in REQUIRED if c not in reader.fieldnames]
         if missing:
             raise LateralDataError(f"{file}: missing column {missing[0]!r}")
+        twice = [c for c in REQUIRED if reader.fieldnames.count(c) > 1]
+        if twice:  # DictReader would keep the last silently
+            raise LateralDataError(f"{file}: column {twice[0]!r} appears twice in the header")
         cols: dict[str, list] = {c: [] for c in REQUIRED}
-        for line, row in enumerate(reader, start=2):
+        for line, row in _rows(reader, file):
             for c in REQUIRED:
                 text = row[c]
                 if c == "session":
@@ -152,10 +175,10 @@ def read_tunnel(path: str | Path) -> TunnelData:
                 try:
                     value = float(text)
                 except (TypeError, ValueError):
-                    raise LateralDataError(f"{file}: row {line}: column {c!r}: {text!r} is "
+                    raise LateralDataError(f"{file}: row {line}: column {c!r}: {_short(text)} is "
                                            "not a number") from None
                 if not math.isfinite(value):
-                    raise LateralDataError(f"{file}: row {line}: column {c!r}: {text!r} is "
+                    raise LateralDataError(f"{file}: row {line}: column {c!r}: {_short(text)} is "
                                            "not finite")
                 cols[c].append(value)
     if not cols["session"]:
@@ -170,7 +193,7 @@ def read_tunnel(path: str | Path) -> TunnelData:
         bad = np.flatnonzero(a[c] <= 0)
         if bad.size:
             raise LateralDataError(f"{file}: row {bad[0] + 2}: column {c!r} must be positive, "
-                                   f"got {a[c][bad[0]]!r}")
+                                   f"got {float(a[c][bad[0]])!r}")
     rho = a["pbaro_hpa"] * 100.0 / (R_AIR * a["temp_k"])
     v = a["airspeed_nominal_mps"]
     return TunnelData(
@@ -288,7 +311,8 @@ def _pooled_noise(d: TunnelData, y: np.ndarray, keep: np.ndarray) -> float:
     n = np.bincount(inv)
     mean = np.bincount(inv, yk) / n
     r = yk - mean[inv]
-    return float(np.sqrt(r @ r / (len(yk) - len(n))))
+    dof = len(yk) - len(n)
+    return float(np.sqrt(r @ r / dof)) if dof > 0 else math.nan
 
 
 def _rounded(x: float) -> float:
@@ -308,11 +332,39 @@ def build_params(values: dict[str, float], fits: Fits, rates: bool = True) -> La
     return params
 
 
+#: The fit is refused when, with every parameter's column of the Jacobian scaled to 1, its
+#: smallest singular value is below this fraction of the largest: some combination of
+#: parameters is then not determined by the data (the tunnel file: about 2e-2).
+MIN_CONDITION = 1e-4
+
+
+def _check_determined(jac: np.ndarray, names: list[str]) -> None:
+    """Refuse a fit the data do not determine (start values would be written as fitted)."""
+    norms = np.linalg.norm(jac, axis=0)
+    flat = [n for n, v in zip(names, norms, strict=True) if not v > 0]
+    if flat:
+        raise LateralDataError(f"the data do not determine {', '.join(flat)} (the fit does not "
+                               "depend on it); nothing was fitted")
+    sv, vt = np.linalg.svd(jac / norms, full_matrices=False)[1:]
+    ratio = float(sv[-1] / sv[0])
+    if not ratio >= MIN_CONDITION:
+        weak = [names[i] for i in np.argsort(-np.abs(vt[-1]))[:3]]
+        raise LateralDataError(f"the data do not determine the fit: {', '.join(weak)} trade "
+                               f"off against each other (conditioning {ratio:.1e}, need "
+                               f">= {MIN_CONDITION:g}); do the sweeps vary sideslip, alpha, "
+                               "aileron and rudder independently?")
+
+
 def fit(fits: Fits, d: TunnelData, keep: np.ndarray, *, max_iterations: int = 100,
         progress: Callable[[int, float], None] | None = None) -> FitResult:
     """Weighted Levenberg-Marquardt on FITTED; nuisance terms solved linearly at each step."""
     target = target_coefficients(d, fits)
     noise = {k: _pooled_noise(d, target[k], keep) for k in COEFFICIENTS}
+    for k, v in noise.items():
+        if not (math.isfinite(v) and v > 0):
+            raise LateralDataError(f"{d.path}: no scatter of {k} between repeated samples "
+                                   f"(noise {v:g}): too few repeats, or loads that do not vary; "
+                                   "the fit is weighted by it and cannot be made")
     design = _nuisance_design(d)[keep]
     pinv = np.linalg.pinv(design)
     names = list(FITTED)
@@ -362,6 +414,7 @@ def fit(fits: Fits, d: TunnelData, keep: np.ndarray, *, max_iterations: int = 10
             progress(it, cost)
         if not improved or rel < 1e-10:
             break
+    _check_determined(jac, names)
     values = {k: _rounded(v) for k, v in zip(names, x, strict=True)}
     params = build_params(values, fits)
     model = LateralModel(fits, params)
@@ -565,13 +618,26 @@ def toml_section(params: LateralParams, data_name: str, alpha_trim_deg: float) -
 
 
 def replace_section(text: str, section: str) -> str:
-    """The fits text with its [lateral] block replaced (or inserted before the [[trim]] list)."""
+    """The fits text with its [lateral] block replaced (or inserted before the [[trim]] list).
+    A [lateral] table written by hand, without the markers, is replaced up to the next table."""
     if BEGIN in text:
         start = text.index(BEGIN)
+        if END not in text[start:]:
+            raise LateralDataError(f"the fits file has the line {BEGIN!r} but not {END!r} after "
+                                   "it; restore that line (or delete the whole [lateral] block)")
         end = text.index(END, start) + len(END)
         if end < len(text) and text[end] == "\n":
             end += 1
         return text[:start] + section + text[end:]
+    table = re.search(r"(?m)^[ \t]*\[[ \t]*lateral[ \t]*\][^\n]*\n?", text)
+    if table:
+        after = re.search(r"(?m)^[ \t]*\[", text[table.end():])
+        end = table.end() + after.start() if after else len(text)
+        # The comment lines just above the next table belong to it: keep them.
+        keys = [m.end() for m in re.finditer(r"(?m)^[ \t]*[^#\s][^\n]*\n?",
+                                            text[table.end():end])]
+        end = table.end() + keys[-1] if keys else table.end()
+        return text[:table.start()] + section + text[end:]
     marker = "\n[[trim]]"
     at = text.find(marker)
     # The published trim points follow their own comment block: insert before it.

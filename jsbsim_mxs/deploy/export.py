@@ -37,6 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from ..files import OutputError, check_output_folder, make_folder
+
 FORMATS = ("onnx", "npz", "c")
 MODEL, BEST_MODEL = "model.zip", "best_model.zip"  # as jsbsim_mxs.training.runs names them
 SPEC_VERSION = 1
@@ -772,6 +774,14 @@ def _check(out: Path, actor: Actor, obs: np.ndarray, formats: tuple[str, ...]) -
     return worst
 
 
+def check_export_folder(out: str | os.PathLike[str]) -> Path:
+    """`out` if an export can be written there: new (and creatable) or an empty folder."""
+    try:
+        return check_output_folder(out, empty=True)
+    except OutputError as exc:
+        raise ExportError(f"{exc}; choose another --out or remove it") from None
+
+
 def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS, *,
                best: bool = False) -> dict[str, str]:
     """Write the exported controller into `out` (new or empty); returns {file: sha256}. With
@@ -780,10 +790,7 @@ def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS, *,
     from ..envs.env import MXSEnv
     from ..training.train import RunError, load_run_config
 
-    run, out = Path(run), Path(out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise ExportError(f"{out}: already exists and is not an empty folder; choose another "
-                          "--out or remove it")
+    run, out = Path(run), check_export_folder(out)
     if "onnx" in formats:
         try:
             import onnx  # noqa: F401
@@ -830,7 +837,10 @@ def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS, *,
     spec["files"] = {name: _sha256(data) for name, data in files.items()}
     files["policy.json"] = (json.dumps(spec, indent=2, ensure_ascii=False) + "\n").encode()
 
-    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        make_folder(out.parent)
+    except OutputError as exc:
+        raise ExportError(str(exc)) from None
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         for name, data in files.items():

@@ -47,7 +47,8 @@ def _env_of(run: Path, cfg: RunConfig):
     try:
         return cfg.make_env()
     except (ValueError, TypeError) as exc:
-        raise RunError(f"{run / runs.CONFIG}: the environment refuses it: {exc}") from None
+        # cfg.source names the evaluation options too when they were given: they may be to blame
+        raise RunError(f"{cfg.source}: the environment refuses it: {exc}") from None
 
 
 def _make_env(run: Path, model: Any, cfg: RunConfig | None = None, **env_overrides: Any):
@@ -251,9 +252,13 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0,
     env = _env_of(run, cfg)
     known = list(env.manoeuvre_names)
     unknown = [m for m in sequence if m not in known]
-    if not env.multi or unknown:
-        raise RunError(f"{run / runs.CONFIG}: link needs a multi-manoeuvre run that knows "
-                       f"{', '.join(sequence)}; this one flies {', '.join(known)}")
+    if not env.multi:
+        raise RunError(f"{run / runs.CONFIG}: link needs a run trained on several manoeuvres "
+                       f"(env.manoeuvres); this one flies only {known[0]} (fly it with "
+                       "`jsbsim-mxs evaluate`)")
+    if unknown:
+        raise RunError(f"{run / runs.CONFIG}: this run does not fly {', '.join(unknown)} (it "
+                       f"flies {', '.join(known)}); give --sequence from those")
     name = "link_" + "_".join(sequence)
     plan = figure_plan(run, cfg, [f"{name}.csv"], known)
     for target in (f"{name}.csv", f"{name}.json"):

@@ -1,10 +1,63 @@
-# rl-zoo3 hyperparameters of the paper's runs A-G, one entry per registered env id.
-# Generated from jsbsim_mxs/presets/*.toml by `python tools/rl_zoo3_yaml.py` (a test
-# checks they agree); the env settings are the ids' own kwargs. Use with:
+# rl-zoo3 hyperparameters of the presets, one entry per registered env id (the
+# presets rl-zoo3 cannot express are listed at the end). Generated from
+# jsbsim_mxs/presets/*.toml by `python tools/rl_zoo3_yaml.py` (a test checks they
+# agree); the env settings are the ids' own kwargs. Use with (from any folder):
 #   python -m rl_zoo3.train --algo ppo --env jsbsim_mxs/RunE-v0 \
-#       --gym-packages jsbsim_mxs -conf jsbsim_mxs/presets/rl_zoo3_ppo.yml
+#       --gym-packages jsbsim_mxs \
+#       -conf "$(python -c 'import jsbsim_mxs.training.config as c; print(c.RL_ZOO3_FILE)')"
 
 jsbsim_mxs/RunA-v0:  # Run A: descent
+  n_envs: 1
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 2048
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
+jsbsim_mxs/RunA-recipe-v0:  # Run A recipe: descent, target_kl 0.02, best evaluated model kept
+  n_envs: 1
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 2048
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  target_kl: 0.02
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
+jsbsim_mxs/RunA-robust-v0:  # Run A-robust: descent within 30 m, outdoors (wind, turbulence, uncertain airframe, latency, sensor errors)
+  n_envs: 8
+  n_timesteps: 2000000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  target_kl: 0.02
+  normalize: "dict(norm_obs=True, norm_reward=False, clip_obs=10.0, clip_reward=10.0, epsilon=1e-08)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
+jsbsim_mxs/RunA-wind-v0:  # Run A-wind: descent, domain-randomised wind, gust, turbulence and start noise
   n_envs: 1
   n_timesteps: 500000
   policy: 'MlpPolicy'
@@ -36,7 +89,72 @@ jsbsim_mxs/RunB-v0:  # Run B: descent through waypoints (10, -2) and (30, 5)
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
 
+jsbsim_mxs/RunB-recipe-v0:  # Run B recipe: descent through waypoints, learning rate falling to 0, best evaluated model kept
+  n_envs: 1
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 'lin_0.0003'
+  n_steps: 2048
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
 jsbsim_mxs/RunC-v0:  # Run C: hover
+  n_envs: 1
+  n_timesteps: 1500000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 2048
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
+jsbsim_mxs/RunC-recipe-v0:  # Run C recipe: hover, gamma 0.999, best evaluated model kept, 750k steps
+  n_envs: 1
+  n_timesteps: 750000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 2048
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.999
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
+jsbsim_mxs/RunC-robust-v0:  # Run C-robust: transition to hover, outdoors (wind, turbulence, uncertain airframe, latency, sensor errors)
+  n_envs: 8
+  n_timesteps: 2000000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.999
+  gae_lambda: 0.99
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  normalize: "dict(norm_obs=True, norm_reward=False, clip_obs=10.0, clip_reward=10.0, epsilon=1e-08)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
+jsbsim_mxs/RunC-wind-v0:  # Run C-wind: hover, domain-randomised wind, gust, turbulence and start noise
   n_envs: 1
   n_timesteps: 1500000
   policy: 'MlpPolicy'
@@ -68,7 +186,56 @@ jsbsim_mxs/RunD-v0:  # Run D: turnaround
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
 
+jsbsim_mxs/RunD-recipe-v0:  # Run D recipe: turnaround, learning rate falling linearly to 0
+  n_envs: 1
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 'lin_0.0003'
+  n_steps: 2048
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
 jsbsim_mxs/RunE-v0:  # Run E: climb within 30 m
+  n_envs: 1
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 2048
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
+jsbsim_mxs/RunE-robust-v0:  # Run E-robust: climb within 30 m, outdoors (wind, turbulence, uncertain airframe, latency, sensor errors)
+  n_envs: 8
+  n_timesteps: 1000000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  normalize: "dict(norm_obs=True, norm_reward=False, clip_obs=10.0, clip_reward=10.0, epsilon=1e-08)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
+jsbsim_mxs/RunE-wind-v0:  # Run E-wind: climb within 30 m, domain-randomised wind, gust, turbulence and start noise
   n_envs: 1
   n_timesteps: 500000
   policy: 'MlpPolicy'
@@ -115,3 +282,23 @@ jsbsim_mxs/RunG-v0:  # Run G: hover + descent, one network, pitch penalty and st
   vf_coef: 0.5
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64, 64], vf=[64, 64, 64]), activation_fn=nn.Tanh)"
+
+jsbsim_mxs/RunRoll-v0:  # Roll: an aileron roll through 360 degrees inside a 10 m box (6-DoF)
+  n_envs: 1
+  n_timesteps: 300000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 2048
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
+# Not expressible in rl-zoo3 (train them with jsbsim-mxs train --preset NAME):
+#   jsbsim_mxs/RunF-recipe-v0: policy.critic = 'per_manoeuvre', policy.actor = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
+#   jsbsim_mxs/RunG-recipe-v0: policy.critic = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'

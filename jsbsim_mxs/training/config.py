@@ -134,6 +134,8 @@ _WAYPOINTS = _Rule(
     lambda v: tuple((float(x), float(z)) for x, z in v),
 )
 
+#: Years of training at thousands of steps/s: a total beyond it is a typo (--steps 1e20).
+MAX_TIMESTEPS = 10**12
 _BOOL = _Rule("true or false", lambda v: isinstance(v, bool))
 # Keys written out (and passed to the env) only when set: published configs stay as they were.
 _OPTIONAL_ENV = {o.name: o.default for o in OPTIONS if o.optional}
@@ -185,7 +187,7 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
             lambda v: v == "per_manoeuvre" or (
                 _seq(v) and all(_is_num(x) and x > 0 for x in v)),
             lambda v: v if isinstance(v, str) else tuple(float(x) for x in v))),
-        "timesteps": (500_000, _int(1)),
+        "timesteps": (500_000, _int(1, MAX_TIMESTEPS)),
         "seed": (0, _int(0, 2**32 - 1)),  # numpy seeds are 0..2**32-1
         "n_envs": (1, _int(1)),
         "vec_env": ("dummy", _choice("dummy", "subproc")),
@@ -498,6 +500,65 @@ def _check_per_manoeuvre(tables: dict[str, dict[str, Any]], fail: Callable[[str]
         fail(f"{what} needs several manoeuvres (env.manoeuvres); this run flies one")
 
 
+def _count(lo: int) -> Callable[[Any], bool]:
+    return lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= lo
+
+
+def _train_freq(v: Any) -> bool:  # SB3: an int, or (n, "step" | "episode")
+    if _seq(v):
+        return len(v) == 2 and _count(1)(v[0]) and v[1] in ("step", "episode")
+    return _count(1)(v)
+
+
+#: Ranges of the trainers' SB3 keywords, whichever algorithm takes them: SB3 checks their types
+#: only, and a value out of range fails deep inside torch or trains nothing.
+_TRAINER_RANGES: dict[str, tuple[str, Callable[[Any], bool]]] = {
+    "learning_rate": ("a number in (0, 1]", lambda v: _is_num(v) and 0 < v <= 1),
+    "gamma": ("a number in (0, 1]", lambda v: _is_num(v) and 0 < v <= 1),
+    "gae_lambda": ("a number in [0, 1]", lambda v: _is_num(v) and 0 <= v <= 1),
+    "tau": ("a number in (0, 1] (the soft-update fraction)", lambda v: _is_num(v) and 0 < v <= 1),
+    "target_kl": ("a number > 0", lambda v: _is_num(v) and v > 0),
+    "clip_range_vf": ("a number > 0", lambda v: _is_num(v) and v > 0),
+    "batch_size": ("an integer >= 1", _count(1)),
+    "buffer_size": ("an integer >= 1", _count(1)),
+    "learning_starts": ("an integer >= 0", _count(0)),
+    "train_freq": ("an integer >= 1, or [n >= 1, 'step' or 'episode']", _train_freq),
+    "gradient_steps": ("an integer >= 1, or -1 (as many as env steps)",
+                       lambda v: v == -1 or _count(1)(v)),
+    "target_update_interval": ("an integer >= 1", _count(1)),
+    "policy_delay": ("an integer >= 1", _count(1)),
+    "n_epochs": ("an integer >= 1", _count(1)),
+    "target_policy_noise": ("a number >= 0", lambda v: _is_num(v) and v >= 0),
+    "target_noise_clip": ("a number >= 0", lambda v: _is_num(v) and v >= 0),
+    "ent_coef": ("a number >= 0, 'auto' or 'auto_X' with X > 0",
+                 lambda v: (_is_num(v) and v >= 0) or v == "auto" or (
+                     isinstance(v, str) and v.startswith("auto_")
+                     and _is_num(_float_or_none(v[5:])) and float(v[5:]) > 0)),
+}
+
+
+def _float_or_none(text: str) -> float | None:
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def _check_trainer_ranges(tables: dict[str, dict[str, Any]], fail: Callable[[str], Any]) -> None:
+    algo = tables["train"]["algo"]
+    own = ALGO_TABLES[algo]
+    for key, value in tables[own].items():
+        if key in _TRAINER_RANGES and value is not None:
+            what, ok = _TRAINER_RANGES[key]
+            if not ok(value):
+                fail(f"{own}.{key} must be {what}, got {value!r}")
+    if algo == "PPO":
+        rollout = tables[own]["n_steps"] * tables["train"]["n_envs"]
+        if tables[own]["batch_size"] > rollout:
+            fail(f"ppo.batch_size {tables[own]['batch_size']:,} is larger than a rollout "
+                 f"(ppo.n_steps x train.n_envs = {rollout:,}): no minibatch could be drawn")
+
+
 def _resolve_trainer(tables: dict[str, dict[str, Any]], raw: Mapping[str, Any],
                      base: RunConfig | None, fail: Callable[[str], Any]) -> None:
     """Settle the trainer's table, the policy's extra keywords and [normalize] in place."""
@@ -531,6 +592,7 @@ def _resolve_trainer(tables: dict[str, dict[str, Any]], raw: Mapping[str, Any],
         explicit = set(raw.get(own, {}))
         fresh = algorithms.defaults(algo) if own != "ppo" else _defaults("ppo")
         tables[own] = {**fresh, **{k: v for k, v in tables[own].items() if k in explicit}}
+    _check_trainer_ranges(tables, fail)
     if not (tables["normalize"]["obs"] or tables["normalize"]["reward"]):
         tables["normalize"] = _defaults("normalize")
 
@@ -743,24 +805,58 @@ def preset_env_id(name: str) -> str:
 RL_ZOO3_FILE = PRESET_DIR / "rl_zoo3_ppo.yml"
 
 
+def rl_zoo3_unsupported(cfg: RunConfig) -> list[str]:
+    """The settings of `cfg` rl-zoo3's PPO cannot express (none: it has an rl-zoo3 entry)."""
+    out = [] if cfg.algo == "PPO" else [f"train.algo = {cfg.algo!r}"]
+    out += [f"policy.{k} = 'per_manoeuvre'" for k in ("critic", "actor")
+            if cfg.policy[k] == "per_manoeuvre"]
+    if cfg.train["advantage_norm"] == "per_manoeuvre":
+        out.append("train.advantage_norm = 'per_manoeuvre'")
+    if cfg.train["reward_scale"]:
+        out.append("train.reward_scale")
+    return out
+
+
 def rl_zoo3_yaml() -> str:
-    """rl-zoo3 hyperparameters for presets A-G (their PPO, network and budget), as YAML."""
+    """rl-zoo3 hyperparameters for every preset it can express (PPO, network, budget, the
+    linear learning-rate schedule, VecNormalize), as YAML; the others are named in comments."""
     lines = [
-        "# rl-zoo3 hyperparameters of the paper's runs A-G, one entry per registered env id.",
-        "# Generated from jsbsim_mxs/presets/*.toml by `python tools/rl_zoo3_yaml.py` (a test",
-        "# checks they agree); the env settings are the ids' own kwargs. Use with:",
+        "# rl-zoo3 hyperparameters of the presets, one entry per registered env id (the",
+        "# presets rl-zoo3 cannot express are listed at the end). Generated from",
+        "# jsbsim_mxs/presets/*.toml by `python tools/rl_zoo3_yaml.py` (a test checks they",
+        "# agree); the env settings are the ids' own kwargs. Use with (from any folder):",
         "#   python -m rl_zoo3.train --algo ppo --env jsbsim_mxs/RunE-v0 \\",
-        "#       --gym-packages jsbsim_mxs -conf jsbsim_mxs/presets/rl_zoo3_ppo.yml",
+        "#       --gym-packages jsbsim_mxs \\",
+        "#       -conf \"$(python -c 'import jsbsim_mxs.training.config as c; "
+        "print(c.RL_ZOO3_FILE)')\"",
     ]
-    for name in PUBLISHED_PRESETS:
+    skipped = []
+    for name in PRESETS:
         cfg = load_preset(name)
+        unsupported = rl_zoo3_unsupported(cfg)
+        if unsupported:
+            skipped.append(f"#   {preset_env_id(name)}: {', '.join(unsupported)}")
+            continue
         layers = [cfg.policy["width"]] * cfg.policy["depth"]
         activation = {"tanh": "nn.Tanh", "relu": "nn.ReLU"}[cfg.policy["activation"]]
+        extra = "".join(f", {k}={v!r}" for k, v in cfg.policy.items()
+                        if k not in _SCHEMA["policy"])
         lines += ["", f"{preset_env_id(name)}:  # {cfg.description}",
                   f"  n_envs: {cfg.train['n_envs']}",
                   f"  n_timesteps: {cfg.train['timesteps']}",
                   "  policy: 'MlpPolicy'"]
-        lines += [f"  {key}: {value!r}" for key, value in cfg.ppo.items()]
+        for key, value in cfg.ppo.items():
+            if key == "learning_rate" and cfg.train["lr_schedule"] == "linear":
+                value = f"lin_{value!r}"  # rl-zoo3's linear schedule, from value to 0
+            lines.append(f"  {key}: {value!r}")
+        if cfg.normalized:
+            n = cfg.normalize
+            lines.append(f"  normalize: \"dict(norm_obs={n['obs']}, norm_reward={n['reward']}, "
+                         f"clip_obs={n['clip_obs']!r}, clip_reward={n['clip_reward']!r}, "
+                         f"epsilon={n['epsilon']!r})\"")
         lines.append(f"  policy_kwargs: \"dict(net_arch=dict(pi={layers}, vf={layers}), "
-                     f"activation_fn={activation})\"")
+                     f"activation_fn={activation}{extra})\"")
+    if skipped:
+        lines += ["", "# Not expressible in rl-zoo3 (train them with jsbsim-mxs train --preset "
+                  "NAME):", *skipped]
     return "\n".join(lines) + "\n"

@@ -34,12 +34,20 @@ import json
 import os
 import re
 import shlex
+import sys
 import time
 import zipfile
 from pathlib import Path
 from typing import Any
 
-from ..files import OutputError, atomic_path, check_output, temporaries, write_atomic
+from ..files import (
+    OutputError,
+    atomic_path,
+    check_output,
+    check_output_folder,
+    temporaries,
+    write_atomic,
+)
 from . import normalize
 from .config import ConfigError, RunConfig
 from .config import load_config as _load_config_file
@@ -80,8 +88,41 @@ class RunError(ValueError):
 
 
 # --- what a run folder is ---------------------------------------------------------------------
+def _short(value: Any, limit: int = 60) -> str:
+    text = json.dumps(value) if not isinstance(value, str) else repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
 def _json_file(path: Path) -> Any:
-    return json.loads(path.read_text(encoding="utf-8-sig"))
+    from ..files import read_input_text
+
+    return json.loads(read_input_text(path))
+
+
+def _count_field(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+def _number_field(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+#: The metadata fields the commands read, and what each must be (a hand-edited or damaged file
+#: is reported naming the field, not a traceback in whichever command reads it first).
+METADATA_FIELDS: dict[str, tuple[str, Any]] = {
+    "status": ("a string", lambda v: isinstance(v, str)),
+    "description": ("a string", lambda v: isinstance(v, str)),
+    "timesteps_done": ("an integer >= 0", _count_field),
+    "timesteps_planned": ("an integer >= 0", _count_field),
+    "wall_time_s": ("a number", _number_field),
+    "steps_per_s": ("a number or null", lambda v: v is None or _number_field(v)),
+    "last_checkpoint": ("a string or null", lambda v: v is None or isinstance(v, str)),
+    "sessions": ("a list", lambda v: isinstance(v, list)),
+    "best": ("an object with success_rate, terminal_reward_mean and timesteps, or null",
+             lambda v: v is None or (isinstance(v, dict) and all(
+                 _number_field(v.get(k)) for k in ("success_rate", "terminal_reward_mean",
+                                                   "timesteps")))),
+}
 
 
 def is_run(folder: Path) -> bool:
@@ -99,6 +140,8 @@ def is_run(folder: Path) -> bool:
 
 def check_new_folder(out: Path) -> None:
     """Refuse a destination for a new run that is not absent or an empty folder."""
+    if not str(out):
+        raise RunError("--out is empty; give a run folder")
     if out.exists():
         if not out.is_dir():
             raise RunError(f"{out}: exists and is not a folder; choose another --out")
@@ -117,11 +160,55 @@ def check_new_folder(out: Path) -> None:
         anc = anc.parent
     if not anc.is_dir():
         raise RunError(f"{out}: cannot be created: {anc} is not a folder")
+    try:
+        check_output_folder(out)
+    except OutputError as exc:
+        raise RunError(str(exc)) from None
+
+
+#: What training writes into a run folder: what a restart of a run with nothing saved clears.
+RUN_ENTRIES = (CONFIG, METADATA, COMMAND, MODEL, VECNORMALIZE, BEST_MODEL, EVALUATIONS,
+               CHECKPOINTS, MONITOR, TB, EVAL, LOCK)
+
+
+def killed_before_checkpoint(run: Path) -> bool:
+    """Whether `run` is a run whose training died (kill -9, a crash) before it saved anything
+    to resume from: no live trainer, not finished, no model and no valid checkpoint. Such a
+    run can only be started again."""
+    if not is_run(run) or is_active(run) or (run / MODEL).exists():
+        return False
+    try:
+        meta = read_metadata(run)
+    except RunError:
+        return False
+    if meta.get("status") == "finished":
+        return False
+    return all(model_problem(path) is not None for _, path in list_checkpoints(run))
+
+
+def clear_for_restart(run: Path) -> None:
+    """Remove what a training wrote into `run` (see `killed_before_checkpoint`), so the same
+    run can start again from step 0; files of others in the folder are left."""
+    import shutil
+
+    for name in RUN_ENTRIES:
+        path = run / name
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        elif path.exists() or path.is_symlink():
+            path.unlink()
+    for tmp in temporaries(run):
+        tmp.unlink(missing_ok=True)
 
 
 def require_run(run: Path) -> None:
     if not run.is_dir():
-        raise RunError(f"{run}: no such run folder")
+        raise RunError(f"{run}: no such run folder" if not run.exists() else
+                       f"{run}: is not a folder (a run is a folder)")
+    if (run / CONFIG).is_file() and (run / METADATA).is_file() and not is_run(run):
+        read_metadata(run)  # says what is wrong with it
+        raise RunError(f"{run / METADATA}: not written by `jsbsim-mxs train` (no format "
+                       f"{FORMAT!r})")
     if not is_run(run):
         raise RunError(f"{run}: not a jsbsim-mxs run folder (no config.toml and metadata.json "
                        "written by `jsbsim-mxs train`)")
@@ -133,9 +220,28 @@ def load_config(run: Path) -> RunConfig:
     if not path.is_file():
         raise RunError(f"{run}: not a run folder (no {CONFIG})")
     try:
-        return _load_config_file(path)
+        cfg = _load_config_file(path)
     except ConfigError as exc:
         raise RunError(str(exc)) from None
+    _check_trained_manoeuvres(run, cfg)
+    return cfg
+
+
+def _check_trained_manoeuvres(run: Path, cfg: RunConfig) -> None:
+    """A config.toml edited to fly other manoeuvres than the run was trained on (metadata.json
+    records those) would evaluate, export or resume the model on a task it never saw."""
+    try:
+        trained = _json_file(run / METADATA).get("manoeuvres")
+    except (OSError, ValueError, AttributeError):
+        return  # no or a damaged metadata.json: reported by whoever reads it
+    if not isinstance(trained, dict) or not all(isinstance(v, dict) for v in trained.values()):
+        return  # runs from before the record
+    was = sorted(str(v.get("spec")) for v in trained.values())
+    now = sorted(cfg.env["manoeuvres"] or (cfg.env["manoeuvre"],))
+    if was != now:
+        raise RunError(f"{run / CONFIG} flies {', '.join(now)}, but the run was trained on "
+                       f"{', '.join(was)} ({METADATA}); was config.toml edited? Put it back, or "
+                       "train a new run")
 
 
 # --- liveness ---------------------------------------------------------------------------------
@@ -197,14 +303,20 @@ def read_metadata(run: Path) -> dict[str, Any]:
     """metadata.json, with a "running" status that no live process backs reported as
     "interrupted" (the process was killed; its last heartbeat says when)."""
     path = run / METADATA
+    if not path.exists():
+        raise RunError(f"{run}: not a run folder (no {METADATA})")
     try:
         meta = _json_file(path)
-    except FileNotFoundError:
-        raise RunError(f"{run}: not a run folder (no {METADATA})") from None
     except (OSError, ValueError) as exc:
-        raise RunError(f"{path}: unreadable ({type(exc).__name__})") from None
+        why = exc.why if hasattr(exc, "why") else f"not valid JSON ({exc})" if isinstance(
+            exc, json.JSONDecodeError) else type(exc).__name__
+        raise RunError(f"{path}: unreadable: {why}") from None
     if not isinstance(meta, dict):
         raise RunError(f"{path}: not a JSON object")
+    for key, (what, ok) in METADATA_FIELDS.items():
+        if key in meta and not ok(meta[key]):
+            raise RunError(f"{path}: {key} must be {what}, got {_short(meta[key])} (damaged or "
+                           "edited by hand)")
     if meta.get("status") == "running" and not is_active(run):
         meta["status"] = "interrupted"
         meta["status_note"] = (
@@ -397,16 +509,38 @@ def load_vecnormalize(run: Path, name: str = MODEL, *, beside: bool = True) -> A
 
 # --- evaluations during training --------------------------------------------------------------
 def read_evaluations(run: Path) -> list[dict[str, str]]:
+    """The rows of evaluations.csv ([] if there is none); RunError if it is damaged."""
+    from ..files import InputError, input_lines
+
     path = run / EVALUATIONS
-    if not path.is_file():
+    if not path.exists():
         return []
-    with path.open(newline="", encoding="utf-8-sig") as fh:
-        return list(csv.DictReader(fh))
+    try:
+        reader = csv.DictReader(input_lines(path))
+        rows = list(reader)
+    except (InputError, csv.Error) as exc:
+        raise RunError(f"{path}: damaged ({getattr(exc, 'why', exc)})") from None
+    names = list(reader.fieldnames or ())
+    if rows and ("timesteps" not in names or not set(names) <= set(EVALUATION_COLUMNS)):
+        raise RunError(f"{path}: damaged (header {_short(reader.fieldnames)}, expected "
+                       f"{','.join(EVALUATION_COLUMNS)})")
+    if any(None in row or None in row.values() for row in rows):
+        raise RunError(f"{path}: damaged (a row with more or fewer cells than the header)")
+    return rows
 
 
 def append_evaluations(run: Path, rows: list[dict[str, Any]]) -> None:
-    """Rewrite evaluations.csv with `rows` added (a small file; atomic every time)."""
-    old = read_evaluations(run)
+    """Rewrite evaluations.csv with `rows` added (a small file; atomic every time). A damaged
+    file is set aside (evaluations.csv.damaged) and a new one begun, so that a training, and
+    every resume of it, does not fail over its log."""
+    try:
+        old = read_evaluations(run)
+    except RunError as exc:
+        aside = run / f"{EVALUATIONS}.damaged"
+        os.replace(run / EVALUATIONS, aside)
+        print(f"note: {exc}; kept as {aside.name}, starting a new {EVALUATIONS}",
+              file=sys.stderr)
+        old = []
     buf = io.StringIO()
     writer = csv.DictWriter(buf, EVALUATION_COLUMNS, lineterminator="\n", extrasaction="ignore")
     writer.writeheader()

@@ -46,7 +46,7 @@ from typing import Any
 from ..files import make_folder, write_atomic
 from . import normalize, rewardscale, runs
 from .algorithms import OFF_POLICY, build_model, model_class
-from .config import RunConfig
+from .config import MAX_TIMESTEPS, RunConfig
 from .runs import RunError
 
 # Checkpoint file names (kept here too for callers written before `jsbsim_mxs.training.runs`).
@@ -560,6 +560,7 @@ def train(cfg: RunConfig, out: Path, *, resume: bool = False, progress: bool = T
     if total != requested:
         cfg = cfg.with_overrides({"train.timesteps": total}, source="rounded to whole rollouts")
     with _Stop() as stop:
+        _restart_if_nothing_saved(out, cfg)
         runs.check_new_folder(out)
         _check_env(cfg)
         _threads()
@@ -567,6 +568,20 @@ def train(cfg: RunConfig, out: Path, *, resume: bool = False, progress: bool = T
         path = _new_run(cfg, out, requested, total, argv, progress, stop)
     _after(stop, out)
     return path
+
+
+def _restart_if_nothing_saved(out: Path, cfg: RunConfig) -> None:
+    """The same command again on a run killed before its first checkpoint starts it over."""
+    if not runs.killed_before_checkpoint(out):
+        return
+    saved = (out / runs.CONFIG).read_text(encoding="utf-8")
+    if saved != cfg.to_toml():
+        raise RunError(f"{out} holds a run killed before its first checkpoint, with another "
+                       f"config; rerun its own command (`jsbsim-mxs train --resume {out}` starts "
+                       "it over) or choose another --out")
+    print(f"note: {out} was killed before its first checkpoint; starting it over",
+          file=sys.stderr)
+    runs.clear_for_restart(out)
 
 
 def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[str],
@@ -666,14 +681,22 @@ def resume_run(run: Path, *, steps: int | None = None, progress: bool = True,
     runs.require_run(run)
     cfg = runs.load_config(run)
     meta = runs.read_metadata(run)
+    if runs.killed_before_checkpoint(run):  # nothing to continue from: the same run again
+        if steps is not None:
+            cfg = cfg.with_overrides({"train.timesteps": int(steps)}, source="--steps")
+        print(f"note: {run} was killed before its first checkpoint; starting it over",
+              file=sys.stderr)
+        runs.clear_for_restart(run)
+        return train(cfg, run, progress=progress, argv=argv)
     if runs.is_active(run):
         raise RunError(f"{run}: being trained right now by process {meta.get('pid', '?')} on "
                        f"{meta.get('host', '?')}; wait for it or stop it first")
     status = meta.get("status")
     done = int(meta.get("timesteps_done", 0))
     planned = int(cfg.train["timesteps"])
-    if steps is not None and (isinstance(steps, bool) or int(steps) < 1):
-        raise RunError(f"--steps must be a positive number of steps, got {steps!r}")
+    if steps is not None and (isinstance(steps, bool) or not 1 <= int(steps) <= MAX_TIMESTEPS):
+        raise RunError(f"--steps must be a number of steps in 1..{MAX_TIMESTEPS:_}, got "
+                       f"{steps!r}")
     if status == "finished" and steps is None:
         raise RunError(f"{run}: finished ({done:,} of {planned:,} steps), nothing to resume; to "
                        f"train it further give a new total: --resume {run} --steps N "
@@ -689,6 +712,10 @@ def resume_run(run: Path, *, steps: int | None = None, progress: bool = True,
     if total <= start and steps is not None:
         raise RunError(f"--steps {steps:,} ({total:,} in whole rollouts) is not beyond the "
                        f"{start:,} steps {run} already has")
+    if total < start:  # config.toml's total edited below what was done: nothing would train
+        raise RunError(f"{run / runs.CONFIG}: train.timesteps {total:,} is below the {start:,} "
+                       f"steps the checkpoint has; give a new total: --resume {run} --steps N "
+                       f"(N > {start:,})")
     _threads()
     with _Stop() as stop, runs.RunLock(run):
         for note in notes:

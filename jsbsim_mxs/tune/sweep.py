@@ -444,6 +444,24 @@ UNEVALUATED = "unevaluated"  # trained to the end, stopped during the evaluation
 EARLY_STOPPED_FILE = "early_stopped.json"  # written by the sweep when ASHA stops a trial
 
 
+def check_sweep_folder(out: Path) -> Path:
+    """Refuse an --out the sweep would overwrite things in: it must be new, empty, or a sweep
+    folder (sweep.toml and trials/, as a sweep leaves it), and be writable."""
+    from ..files import OutputError, check_output_folder
+
+    try:
+        check_output_folder(out)
+    except OutputError as exc:
+        raise SweepError(str(exc)) from None
+    sweep_like = (out / "sweep.toml").is_file() or trials_folder(out).is_dir()
+    if out.is_dir() and any(out.iterdir()) and not sweep_like:
+        entries = sorted(p.name for p in out.iterdir())
+        raise SweepError(f"{out}: holds {len(entries)} entries (e.g. {entries[0]!r}) and is not "
+                         "a sweep folder (no sweep.toml or trials/); choose a new or an empty "
+                         "folder")
+    return out
+
+
 def trials_folder(out: Path) -> Path:
     return out / "trials"
 

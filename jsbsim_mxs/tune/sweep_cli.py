@@ -7,7 +7,7 @@ import importlib.util
 from pathlib import Path
 from typing import Any
 
-from .sweep import SweepError, load_sweep
+from .sweep import SweepError, check_sweep_folder, load_sweep
 
 EXAMPLE = """a sweep file (see jsbsim_mxs/sweeps/ for more):
 
@@ -47,7 +47,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep_run import RAY_HINT, ray_available, run_sweep
 
     sweep = load_sweep(args.file)  # every error before Ray starts
-    out = Path(args.out) if args.out else Path("sweeps") / sweep.name
+    if args.out == "":
+        raise SweepError("--out is empty; give a folder")
+    out = check_sweep_folder(Path(args.out) if args.out else Path("sweeps") / sweep.name)
     if args.report:
         from .sweep_report import write_report
 

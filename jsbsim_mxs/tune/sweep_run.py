@@ -41,6 +41,7 @@ from .sweep import (
     Sweep,
     SweepError,
     Trial,
+    check_sweep_folder,
     make_trial,
     read_curve,
     trial_state,
@@ -392,8 +393,11 @@ def run_sweep(sweep: Sweep, out: Path, *, cpus: int | None = None,
 
     if not ray_available():
         raise SweepError(RAY_HINT)
-    out = out.resolve()
-    trials_folder(out).mkdir(parents=True, exist_ok=True)
+    out = check_sweep_folder(out.resolve())
+    try:
+        trials_folder(out).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SweepError(f"{out}: cannot create the sweep folder ({exc.strerror})") from None
     (out / STOP_FILE).unlink(missing_ok=True)
     (out / "sweep.toml").write_text(sweep.text)  # the file this folder was made from
 
