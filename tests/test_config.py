@@ -139,8 +139,9 @@ def test_preset_names_are_case_insensitive_and_checked():
     assert load_preset("e") == load_preset("E")
     assert preset_path("g").name == "G.toml"
     with pytest.raises(ConfigError,
-                       match="A, A-recipe, A-wind, B, B-recipe, C, C-recipe, C-wind, D, "
-                             "D-recipe, E, E-wind, F, F-recipe, G, G-recipe, roll"):
+                       match="A, A-recipe, A-robust, A-wind, B, B-recipe, C, C-recipe, "
+                             "C-robust, C-wind, D, D-recipe, E, E-robust, E-wind, F, F-recipe, "
+                             "G, G-recipe, roll"):
         load_preset("Z")
 
 

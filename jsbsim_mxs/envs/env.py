@@ -130,12 +130,6 @@ _NOISE_BLOCK = 256  # steps of sensor noise drawn at once
 _REAL_KINDS = "fiu"  # numpy dtype kinds accepted in actions: float, signed and unsigned int
 
 
-def _flag(name: str, value: Any) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be True or False, got {value!r}")
-    return bool(value)
-
-
 def _real(name: str, value: Any) -> float:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
                                                                      np.floating)):
@@ -219,33 +213,28 @@ class MXSEnv(gym.Env):
             if m.needs_lateral and not self.lateral:
                 raise ValueError(f"manoeuvre {name!r} needs the lateral axes: fly it in "
                                  f"jsbsim_mxs/MXS6-v0 (in a run config, env.six_dof = true)")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
-        if start not in ("published", "trim"):
-            raise ValueError(f"start must be 'published' or 'trim', got {start!r}")
-        airspeed = _real("airspeed", airspeed)
-        noises = {k: _real(k, v) for k, v in (("airspeed_noise", airspeed_noise),
-                                              ("alpha_noise", alpha_noise),
-                                              ("gamma_noise", gamma_noise))}
-        for k, v in noises.items():
-            if v < 0:
-                raise ValueError(f"{k} must be >= 0, got {v!r}")
-        for k in ("alpha_noise", "gamma_noise"):
-            if noises[k] > MAX_ANGLE_NOISE:
-                raise ValueError(f"{k} must be at most {MAX_ANGLE_NOISE} rad, got {noises[k]!r}")
+        # Every option's own rule (jsbsim_mxs.envs.options); then the checks across options.
+        o = opts.BY_NAME
+        render_mode = o["render_mode"].check(render_mode)
+        start = o["start"].check(start)
+        noises = {k: o[k].check(v) for k, v in (("airspeed_noise", airspeed_noise),
+                                                ("alpha_noise", alpha_noise),
+                                                ("gamma_noise", gamma_noise))}
+        max_steps = o["max_steps"].check(max_steps)
+        if start == "published":
+            airspeed = _real("airspeed", airspeed)  # any published trim point, else a clear no
+        else:
+            airspeed = o["airspeed"].check(airspeed)
         lo, hi = AIRSPEED_RANGE
         dv = noises["airspeed_noise"]
         if not lo <= airspeed - dv <= airspeed + dv <= hi:
             raise ValueError(f"airspeed {airspeed:g} ± airspeed_noise {dv:g} must stay within "
                              f"{lo:g}..{hi:g} m/s")
-        if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or (
-                max_steps < 1):
-            raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         self.manoeuvre_names = names
         self.multi = manoeuvres is not None
-        self.reduced = _flag("reduced_observation", reduced_observation)
-        self.air_data = _flag("air_data", air_data)
-        self.actuator = _flag("actuator", actuator)
+        self.reduced = o["reduced_observation"].check(reduced_observation)
+        self.air_data = o["air_data"].check(air_data)
+        self.actuator = o["actuator"].check(actuator)
         self.max_steps = int(max_steps)
         self.dt = physics.CONTROL_DT
         self.render_mode = render_mode
@@ -260,8 +249,6 @@ class MXSEnv(gym.Env):
         if start == "trim":
             from ..flight.trim import find_trim
 
-            if not lo <= airspeed <= hi:
-                raise ValueError(f"airspeed must be within {lo:g}..{hi:g} m/s, got {airspeed:g}")
             t = find_trim(self.sim, airspeed)
             self._trim = (t.alpha, t.elevator, t.throttle)
         else:

@@ -27,9 +27,12 @@ Uncertainty (all default to the nominal, which flies bit-identically to the mode
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
 from typing import Any
+
+import numpy as np
 
 from ..aero.airframe import CG_RANGE_M, FACTOR_RANGE, Airframe
 from ..aero.wind import WindRanges, parse_wind
@@ -41,12 +44,16 @@ MAX_LATENCY = 10  # control periods (0.1 s): far beyond a flight computer's one 
 MAX_SENSOR_MULTIPLE = 10.0
 
 
+def _is_bool(v: Any) -> bool:
+    return isinstance(v, (bool, np.bool_))
+
+
 def _is_num(v: Any) -> bool:  # bool is an int subclass: True must not pass as 1
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    return isinstance(v, numbers.Real) and not _is_bool(v) and math.isfinite(v)
 
 
 def _is_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
+    return isinstance(v, numbers.Integral) and not _is_bool(v)
 
 
 def _seq(v: Any) -> bool:
@@ -184,14 +191,14 @@ def _spec(v: Any) -> bool:  # a registered name, "module:Class", "file.py:Class"
     return (isinstance(v, str) and v != "") or isinstance(v, type)
 
 
-def _flag(v: Any) -> bool:
-    return isinstance(v, bool)
+_flag = _is_bool
 
 
 _NON_NEGATIVE = "a number >= 0"
+_ANGLE_NOISE = f"a number in 0..{MAX_ANGLE_NOISE:g} (rad)"
 OPTIONS: tuple[Option, ...] = (
     Option("six_dof", False, "physics", "fly jsbsim_mxs/MXS6-v0 (the 6-DoF aircraft, "
-           "docs/LATERAL.md)", "true or false", _flag, optional=True),
+           "docs/LATERAL.md)", "true or false", _flag, bool, optional=True),
     Option("manoeuvre", None, "task", "the manoeuvre flown: a registered name, "
            "'package.module:Class' or 'file.py:Class'",
            "a manoeuvre name, 'package.module:Class' or 'file.py:Class'", _spec),
@@ -200,7 +207,7 @@ OPTIONS: tuple[Option, ...] = (
            "a list of manoeuvres (names, 'package.module:Class' or 'file.py:Class')",
            lambda v: _seq(v) and all(map(_spec, v)), tuple),
     Option("reduced_observation", False, "observation", "the 7-state (x, z, u, w, qj, qw, q) "
-           "instead of the 13-state", "true or false", _flag),
+           "instead of the 13-state", "true or false", _flag, bool),
     Option("start", "published", "start", "'published': the paper's trim at `airspeed`; "
            "'trim': the JSBSim model's own trim", "one of 'published', 'trim'",
            lambda v: v in ("published", "trim")),
@@ -210,17 +217,17 @@ OPTIONS: tuple[Option, ...] = (
     Option("airspeed_noise", 0.0, "start", "half-range of the uniform start-airspeed noise",
            _NON_NEGATIVE, lambda v: _is_num(v) and v >= 0, float, unit="m/s"),
     Option("alpha_noise", 0.0, "start", "half-range of the start angle-of-attack noise (run "
-           "G's form: attitude at trim, flight path -n)", _NON_NEGATIVE,
-           lambda v: _is_num(v) and v >= 0, float, unit="rad"),
+           "G's form: attitude at trim, flight path -n)", _ANGLE_NOISE,
+           lambda v: _is_num(v) and 0 <= v <= MAX_ANGLE_NOISE, float, unit="rad"),
     Option("gamma_noise", 0.0, "start", "half-range of the start flight-path noise (alpha at "
-           "trim, pitch moved)", _NON_NEGATIVE, lambda v: _is_num(v) and v >= 0, float,
-           unit="rad"),
+           "trim, pitch moved)", _ANGLE_NOISE,
+           lambda v: _is_num(v) and 0 <= v <= MAX_ANGLE_NOISE, float, unit="rad"),
     Option("max_steps", 1000, "task", "steps before the episode is cut (truncated)",
-           "an integer >= 1", lambda v: _is_int(v) and v >= 1, unit="steps of 0.01 s"),
+           "an integer >= 1", lambda v: _is_int(v) and v >= 1, int, unit="steps of 0.01 s"),
     Option("air_data", False, "observation", "append (airspeed, alpha), air-relative, to the "
-           "observation", "true or false", _flag, optional=True),
+           "observation", "true or false", _flag, bool, optional=True),
     Option("actuator", False, "physics", "route the elevator through the servo model (lag "
-           "and rate limit)", "true or false", _flag, optional=True),
+           "and rate limit)", "true or false", _flag, bool, optional=True),
     Option("wind", {}, "disturbance", "steady wind, 1-cosine gust and MIL-spec turbulence in "
            "every episode (jsbsim_mxs.aero.wind)", "a wind spec table (see jsbsim_mxs.aero.wind)",
            lambda v: isinstance(v, dict), lambda v: parse_wind(v, "env.wind").to_spec(),
