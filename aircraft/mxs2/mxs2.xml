@@ -14,6 +14,9 @@
     fcs/elevator-cmd-norm, fcs/pitch-trim-cmd-norm  JSBSim's standard commands, added in
                  with JSBSim's sign: +1 = 30 deg trailing edge DOWN (nose down).
     fcs/throttle-cmd-norm  throttle, 0..1 (the thrust fit goes negative at low throttle and airspeed).
+                 It is the throttle of the one engine, mxs2_trim_throttle (0 W, no thrust): it gives
+                 JSBSim's trim (do_trim, do_simple_trim) a throttle; the thrust is the fit,
+                 the external force below.
     fcs/mxs/actuator-on  0 (default): ideal surfaces, as the published agents flew; 1: the
                  surfaces go through a servo with a 0.04 s lag and a
                  600 deg/s rate limit.
@@ -111,9 +114,24 @@
     </pointmass>
   </mass_balance>
   <ground_reactions/>
+  <propulsion>
+    <engine file="mxs2_trim_throttle">
+      <thruster file="mxs2_direct">
+        <location unit="M">
+          <x>0</x>
+          <y>0</y>
+          <z>0</z>
+        </location>
+        <orient unit="DEG">
+          <roll>0</roll>
+          <pitch>0</pitch>
+          <yaw>0</yaw>
+        </orient>
+      </thruster>
+    </engine>
+  </propulsion>
   <flight_control name="mxs2">
     <property value="0">fcs/mxs/elevator-cmd-rad</property>
-    <property value="0">fcs/throttle-cmd-norm</property>
     <property value="0">fcs/mxs/actuator-on</property>
     <property value="0">fcs/mxs/aileron-cmd-rad</property>
     <property value="0">fcs/mxs/rudder-cmd-rad</property>

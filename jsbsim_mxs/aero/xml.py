@@ -48,6 +48,12 @@ RUDDER = "fcs/mxs/rudder-rad"
 ELEVATOR_CMD = "fcs/mxs/elevator-cmd-rad"
 THROTTLE_CMD = "fcs/throttle-cmd-norm"
 ACTUATOR_SWITCH = "fcs/mxs/actuator-on"
+#: JSBSim's trim moves the throttle of each engine (FGTrimAxis sets fcs/throttle-cmd-norm[i] for
+#: i below the number of engines): with none, do_trim fails "udot doesn't appear to be
+#: trimmable". So the aircraft has one electric engine of 0 W on a direct thruster: it makes no
+#: force, moment or mass, and gives the trim the throttle the thrust fit (an external force,
+#: unchanged, so every flight is bit-identical) already reads.
+ENGINE, THRUSTER = "mxs2_trim_throttle", "mxs2_direct"
 ALPHA = "aero/alpha-rad"
 #: Aerodynamic pitch rate: body rate less the rotational turbulence, so turbulence reaches the tail.
 PITCH_RATE_AERO = "velocities/q-aero-rad_sec"
@@ -246,6 +252,9 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
     fcs/elevator-cmd-norm, fcs/pitch-trim-cmd-norm  JSBSim's standard commands, added in
                  with JSBSim's sign: +1 = {e.limit_deg:g} deg trailing edge DOWN (nose down).
     {THROTTLE_CMD}  throttle, 0..1 (the thrust fit goes negative at low throttle and airspeed).
+                 It is the throttle of the one engine, {ENGINE} (0 W, no thrust): it gives
+                 JSBSim's trim (do_trim, do_simple_trim) a throttle; the thrust is the fit,
+                 the external force below.
     {ACTUATOR_SWITCH}  0 (default): ideal surfaces, as the published agents flew; 1: the
                  elevator goes through a servo with a {SERVO_TIME_CONSTANT_S:g} s lag and a
                  {SERVO_RATE_LIMIT_DPS:g} deg/s rate limit.
@@ -303,6 +312,13 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
         _location(pm, None, 0.0)
 
     _el(root, "ground_reactions")
+    propulsion = _el(root, "propulsion")
+    engine = _el(propulsion, "engine", file=ENGINE)
+    thruster = _el(engine, "thruster", file=THRUSTER)
+    _location(thruster, None, 0.0)
+    orient = _el(thruster, "orient", unit="DEG")
+    for axis in ("roll", "pitch", "yaw"):
+        _el(orient, axis, "0")
     lateral_limits = None
     if fits.has_lateral:
         lat_table = fits.sections["lateral"]
@@ -740,7 +756,7 @@ def _flight_control(root: etree._Element, limit_rad: float,
     so they scale by +limit; the elevator's is opposite and scales by -limit.
     """
     fcs = _el(root, "flight_control", name="mxs2")
-    commands = (ELEVATOR_CMD, THROTTLE_CMD, ACTUATOR_SWITCH)
+    commands = (ELEVATOR_CMD, ACTUATOR_SWITCH)  # THROTTLE_CMD: the engine's, made by JSBSim
     if lateral_limits_rad is not None:
         commands += (AILERON_CMD, RUDDER_CMD)
     for name in commands:
@@ -903,6 +919,55 @@ def wind_script_xml(fits: Fits) -> bytes:
     return _serialise(root)
 
 
+#: JSBSim's own full trim (simulation/do_simple_trim = 1) at the published 15 m/s start, then
+#: the trimmed flight held: the stock `jsbsim` command finds alpha, pitch trim and throttle.
+TRIM_SCENARIO = "mxs2_trim"
+TRIM_OUTPUT = ("aero/alpha-deg", ELEVATOR, THROTTLE_CMD, "fcs/pitch-trim-cmd-norm",
+               "velocities/vt-fps", "position/h-sl-ft", "accelerations/udot-ft_sec2",
+               "accelerations/wdot-ft_sec2", "accelerations/qdot-rad_sec2")
+
+
+def trim_script_xml(fits: Fits) -> bytes:
+    """A runscript in which JSBSim's own trim trims the aircraft at 15 m/s, level."""
+    name = TRIM_SCENARIO
+    desc = ("JSBSim's own full trim (do_simple_trim 1) in level flight at 15 m/s from the "
+            "published start, with the controls at zero: it moves alpha, the pitch trim "
+            "(fcs/pitch-trim-cmd-norm, +1 = 30 deg trailing edge down) and the throttle of the "
+            "aircraft's zero-thrust trim engine, which the thrust fit reads; then 5 s of the "
+            "trimmed flight")
+    root = etree.Element("runscript", name=name)
+    root.append(etree.Comment(_header(fits, desc)))
+    rate = 1 / physics.JSBSIM_DT
+    _el(root, "description", f"{desc}. Run from the repository root with: jsbsim --root=. "
+        f"--script=scripts/{name}.xml --simulation-rate={rate:g} (writes {name}.csv; the "
+        "trim's report goes to the terminal).")
+    _el(root, "use", aircraft=fits.name, initialize="published_15ms")
+    run = _el(root, "run", start="0", end="5", dt=_num(physics.JSBSIM_DT))
+    for prop, v in physics.INTEGRATORS.items():
+        _el(run, "property", prop, value=str(v))
+    ev = _el(run, "event", name="trim")
+    _el(ev, "condition", "simulation/sim-time-sec ge 0")
+    _el(ev, "set", name="simulation/do_simple_trim", value="1")
+    notify = _el(ev, "notify")
+    for prop in ("aero/alpha-deg", "fcs/pitch-trim-cmd-norm", THROTTLE_CMD, ELEVATOR):
+        _el(notify, "property", prop)
+    out = _el(root, "output", name=f"{name}.csv", type="CSV", rate="100")
+    for prop in TRIM_OUTPUT:
+        _el(out, "property", prop)
+    return _serialise(root)
+
+
+def engine_files() -> dict[str, bytes]:
+    """The trim's engine (see ENGINE): 0 W, so 0 thrust, on a thruster that passes it on."""
+    engine = etree.Element("electric_engine", name=ENGINE)
+    engine.append(etree.Comment(" No power, no thrust: the throttle for JSBSim's trim; the "
+                                "thrust is the external force of the aircraft file. "))
+    _el(engine, "power", "0", unit="WATTS")
+    thruster = etree.Element("direct", name=THRUSTER)
+    thruster.append(etree.Comment(" Thrust = the engine's output: 0. "))
+    return {ENGINE: _serialise(engine), THRUSTER: _serialise(thruster)}
+
+
 def generated_files(fits: Fits, root: Path) -> dict[Path, bytes]:
     """Every file the generator owns, path -> content."""
     craft = root / "aircraft" / fits.name
@@ -912,9 +977,12 @@ def generated_files(fits: Fits, root: Path) -> dict[Path, bytes]:
         craft / "published_15ms_30m.xml": init_xml(fits, "published_15ms_30m",
                                                    altitude_m=WIND_HEIGHT_M),
     }
+    for name, content in engine_files().items():
+        files[craft / "Engines" / f"{name}.xml"] = content
     for name in scenario_names(fits):
         files[root / "scripts" / f"{name}.xml"] = script_xml(fits, name)
     files[root / "scripts" / f"{WIND_SCENARIO}.xml"] = wind_script_xml(fits)
+    files[root / "scripts" / f"{TRIM_SCENARIO}.xml"] = trim_script_xml(fits)
     return files
 
 
