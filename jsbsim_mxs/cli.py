@@ -290,6 +290,40 @@ def cmd_manoeuvres(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_pretrained(args: argparse.Namespace) -> int:
+    from .deploy import pretrained
+
+    if args.name is None:
+        if args.out is not None:
+            raise UsageError("--out needs a NAME to fly (jsbsim-mxs pretrained lists them)")
+        rows = pretrained.listing()
+        if args.json:
+            print(json.dumps(rows))
+            return 0
+        if not rows:
+            print(f"no controllers shipped yet in {pretrained.PRETRAINED_DIR}")
+            return 0
+        print(f"{'name':14}{'manoeuvres':22}{'success':>8}{'terminal':>10}{'size':>9}")
+        for r in rows:
+            print(f"{r['name']:14}{','.join(r['manoeuvres']):22}{r['success_rate']:8.2f}"
+                  f"{r['terminal_reward_mean']:10.3f}{r['bytes'] / 1000:8.1f}k")
+        return 0
+    if not 1 <= args.episodes <= 1000:
+        raise UsageError(f"--episodes must be in 1..1000, got {args.episodes}")
+    out = Path(args.out) if args.out is not None else Path("pretrained") / args.name
+    result = pretrained.fly_into(args.name, out, episodes=args.episodes)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    for name, r in result["manoeuvres"].items():
+        first = r["first_episode"]
+        print(f"{name}: success {r['success_rate']:.2f}, terminal reward "
+              f"{r['terminal_reward_mean']:.3f} over {r['episodes']} episode(s); first episode "
+              f"ended by {first['end_reason']} after {first['steps']} steps")
+    print(f"wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="jsbsim-mxs", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
@@ -391,6 +425,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="names, package.module:Class or file.py:Class (default: all registered)")
     m.set_defaults(func=cmd_manoeuvres)
 
+    pt = sub.add_parser("pretrained", help="list or fly the shipped controllers",
+                        description="Without NAME: the shipped controllers (name, manoeuvres, "
+                                    "success, terminal reward, size). With NAME: fly it from "
+                                    "the published start (seed 0, and on) with the numpy "
+                                    "runtime, no torch, and write <manoeuvre>_output.csv, "
+                                    "figures and summary.json into --out.")
+    pt.add_argument("name", nargs="?", help="a shipped controller (see the list)")
+    pt.add_argument("--out", metavar="DIR",
+                    help="output folder, new or empty (default pretrained/NAME)")
+    pt.add_argument("--episodes", type=int, default=1, help="episodes per manoeuvre, 1..1000 (1)")
+    pt.add_argument("--json", action="store_true", help="print JSON")
+    pt.set_defaults(func=cmd_pretrained)
+
     from .train_cli import add_training_commands
 
     add_training_commands(sub)
@@ -423,6 +470,7 @@ def main(argv: list[str] | None = None) -> int:
     # The command line as typed, for the run folder's record.
     args.argv = ["jsbsim-mxs", *argv] if argv is not None else list(sys.argv)
     from .deploy.export import ExportError
+    from .deploy.pretrained import PretrainedError
     from .files import OutputError
     from .flight.replay import ReplayError
     from .flight.sim import SimulationError
@@ -437,7 +485,7 @@ def main(argv: list[str] | None = None) -> int:
     expected: tuple[type[BaseException], ...] = (
         FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError,
         ConfigError, RunError, OutputError, ExportError, PolicyError, ManoeuvreError,
-        SweepError)
+        SweepError, PretrainedError)
     try:
         return int(args.func(args) or 0)
     except expected as exc:

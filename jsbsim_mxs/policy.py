@@ -32,6 +32,8 @@ from typing import Any
 import numpy as np
 
 BACKENDS = ("numpy", "onnxruntime", "c")
+#: The shipped controllers (package data; jsbsim_mxs.deploy.pretrained makes and flies them).
+PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 C_FLAGS = ("-O2", "-std=c99", "-shared", "-fPIC")
 
 
@@ -290,6 +292,16 @@ def load_policy(folder: str | os.PathLike[str], backend: str = "numpy", *,
     if backend == "c":
         return CPolicy(folder, spec, None if library is None else Path(library))
     raise PolicyError(f"unknown backend {backend!r}; choose from {', '.join(BACKENDS)}")
+
+
+def load_pretrained(name: str, backend: str = "numpy") -> Policy:
+    """A shipped controller by name (`jsbsim-mxs pretrained` lists them), like `load_policy`:
+    no torch. Its env is the config.toml beside it."""
+    have = sorted(p.name for p in PRETRAINED_DIR.iterdir()
+                  if (p / "provenance.json").is_file()) if PRETRAINED_DIR.is_dir() else []
+    if name not in have:
+        raise PolicyError(f"no shipped controller {name!r} (have: {', '.join(have) or 'none'})")
+    return load_policy(PRETRAINED_DIR / name, backend)
 
 
 class Controller:

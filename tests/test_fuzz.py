@@ -26,7 +26,7 @@ from jsbsim_mxs.cli import build_parser, main
 # fuzzed as an input file or folder.
 OUTPUT_FILES = {("replay", "--out")}
 OUTPUT_FOLDERS = {("generate", "--root"), ("fit-lateral", "--out-figures"), ("export", "--out"),
-                  ("train", "--out"), ("sweep", "--out")}
+                  ("train", "--out"), ("sweep", "--out"), ("pretrained", "--out")}
 # Folders whose existing content is legitimately written into (not refused as foreign).
 SHARED_FOLDERS = {("generate", "--root"), ("fit-lateral", "--out-figures")}
 NOT_PATHS = {("export", "--format"), ("link", "--sequence"), ("train", "--set"),
