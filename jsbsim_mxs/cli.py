@@ -272,6 +272,9 @@ def cmd_export(args: argparse.Namespace) -> int:
     out = check_export_folder(args.out)
     files = export_run(Path(args.run), out, formats, best=args.best)
     model = "best_model.zip" if args.best else "model.zip"
+    if args.json:
+        print(json.dumps({"run": args.run, "model": model, "out": str(out), "sha256": files}))
+        return 0
     print(f"exported {args.run}/{model} as {', '.join(formats)} + policy.json, each checked "
           "against SB3")
     print(f"wrote {out}: " + ", ".join(f"{name} ({sha[:12]})" for name, sha in files.items()))
@@ -280,6 +283,15 @@ def cmd_export(args: argparse.Namespace) -> int:
 def cmd_manoeuvres(args: argparse.Namespace) -> int:
     from . import manoeuvres as api
 
+    if args.json:
+        out = []
+        for spec in args.spec or api.registered_manoeuvres():
+            cls = api.manoeuvre_class(spec)
+            out.append({"name": cls.name, "spec": api.manoeuvre_spec(cls), "params": [
+                {"name": p.name, "default": p.default, "what": p.what, "doc": p.doc,
+                 "settable": p.settable} for p in api.manoeuvre_params(cls).values()]})
+        print(json.dumps(out, default=repr))
+        return 0
     for spec in args.spec or api.registered_manoeuvres():
         cls = api.manoeuvre_class(spec)
         print(f"{cls.name}  ({api.manoeuvre_spec(cls)})")
@@ -416,6 +428,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "the controller of recipes that keep it) instead of model.zip")
     x.add_argument("--format", default="onnx,npz,c",
                    help="comma-separated subset of onnx,npz,c (default all; policy.json always)")
+    x.add_argument("--json", action="store_true", help="print the files and their sha256 as JSON")
     x.set_defaults(func=cmd_export)
 
     m = sub.add_parser("manoeuvres", help="list manoeuvres and their parameters",
@@ -423,6 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "parameter's default, type and bounds.")
     m.add_argument("spec", nargs="*",
                    help="names, package.module:Class or file.py:Class (default: all registered)")
+    m.add_argument("--json", action="store_true", help="print JSON")
     m.set_defaults(func=cmd_manoeuvres)
 
     pt = sub.add_parser("pretrained", help="list or fly the shipped controllers",

@@ -67,7 +67,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         run = Path(args.resume)
         resume_run(run, steps=args.steps, progress=not args.no_progress, argv=args.argv)
         _evaluate_after(run, args)
-        _say_finished(run)
+        _say_finished(run, args.json)
         return 0
     base = load_config(args.config) if args.config else load_preset(args.preset or "E")
     overrides = {key: getattr(args, opt) for opt, key in OVERRIDES.items()
@@ -85,14 +85,21 @@ def cmd_train(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / time.strftime(f"{label}-%Y%m%d-%H%M%S")
     train(cfg, out, progress=not args.no_progress, argv=args.argv)  # says what it trains
     _evaluate_after(out, args)
-    _say_finished(out)
+    _say_finished(out, args.json)
     return 0
 
 
-def _say_finished(run: Path) -> None:
+def _say_finished(run: Path, as_json: bool = False) -> None:
     """What the run folder holds now (--no-eval or eval_every = 0 leave some out)."""
     names = [n for n in ("model.zip", "best_model.zip", "config.toml", "metadata.json")
              if (run / n).is_file()] + (["eval/"] if (run / "eval").is_dir() else [])
+    if as_json:
+        from .training import runs
+
+        meta = runs.read_metadata(run)
+        print(json.dumps({"run": str(run), "files": names, "status": meta.get("status"),
+                          "timesteps_done": meta.get("timesteps_done"), "best": meta.get("best")}))
+        return
     print(f"finished {run}: {', '.join(names)}")
 
 
@@ -145,6 +152,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                           deterministic=not args.stochastic, seed=args.seed,
                           policy=Path(args.policy) if args.policy else None,
                           backend=args.backend, best=args.best, **noise)
+    if args.json:
+        print(json.dumps(result, sort_keys=True))
+        return 0
     for name, r in result["manoeuvres"].items():
         first = r["first_episode"]
         print(f"{name}: success {r['success_rate']:.2f}, terminal reward "
@@ -211,6 +221,24 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     return 0
 
 
+def _env_help(key: str) -> str:
+    """The --help line of an env key: its doc and unit, from the option or manoeuvre parameter
+    that declares it."""
+    from . import manoeuvres as api
+    from .envs.options import OPTIONS
+
+    for o in OPTIONS:
+        if o.name == key:
+            return f"env.{key}: {o.doc} ({o.unit})"
+    for name in api.registered_manoeuvres():
+        params = api.manoeuvre_params(api.manoeuvre_class(name))
+        if key in params:
+            users = [m for m in api.registered_manoeuvres()
+                     if key in api.manoeuvre_params(api.manoeuvre_class(m))]
+            return f"env.{key}: {params[key].doc}, {params[key].what} ({', '.join(users)})"
+    return f"env.{key}"
+
+
 def add_training_commands(sub: Any) -> None:
     t = sub.add_parser(
         "train", help="train a PPO agent (presets A..G of the paper)",
@@ -236,7 +264,8 @@ def add_training_commands(sub: Any) -> None:
     t.add_argument("--seed", type=int, help="0..4294967295")
     t.add_argument("--n-envs", type=int,
                    help="parallel envs (1 = the published algorithm; more changes the batch)")
-    t.add_argument("--vec-env", choices=["dummy", "subproc"])
+    t.add_argument("--vec-env", choices=["dummy", "subproc"],
+                   help="dummy: every env in this process; subproc: one process per env")
     t.add_argument("--checkpoint-every", type=int, help="steps between checkpoints")
     t.add_argument("--eval-every", type=int,
                    help="steps between evaluations during training (0: none; default 20000)")
@@ -244,12 +273,14 @@ def add_training_commands(sub: Any) -> None:
     t.add_argument("--width", type=int, help="units per hidden layer")
     for opt in ("x-lim", "u-lim", "w-climb", "w-theta", "w-wp", "airspeed-noise",
                 "alpha-noise", "gamma-noise"):
-        t.add_argument(f"--{opt}", type=float)
+        t.add_argument(f"--{opt}", type=float, help=_env_help(opt.replace("-", "_")))
     t.add_argument("--waypoints", help="CSV (x,z), TOML or JSON file of waypoints")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="any config key, e.g. --set ppo.learning_rate=1e-4 (repeatable)")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.add_argument("--no-eval", action="store_true", help="skip the evaluation after training")
+    t.add_argument("--json", action="store_true",
+                   help="end with one JSON line: the run folder, its files, status, best")
     t.set_defaults(func=cmd_train)
 
     s = sub.add_parser("status", help="how a run stands: status, steps, wall time, best model",
@@ -283,6 +314,7 @@ def add_training_commands(sub: Any) -> None:
     e.add_argument("--best", action="store_true",
                    help="fly best_model.zip (the best of the evaluations during training) "
                         "instead of the final model.zip; writes RUN/eval_best/")
+    e.add_argument("--json", action="store_true", help="print summary.json as one line")
     e.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("plot", help="redraw a run's figures from its eval CSVs",
@@ -301,6 +333,8 @@ def add_training_commands(sub: Any) -> None:
     k.add_argument("--best", action="store_true",
                    help="fly best_model.zip (the best evaluation during training, a recipe's "
                         "controller) instead of model.zip, into RUN/eval_best/")
+    k.add_argument("--json", action="store_true",
+                   help="print JSON (what it prints anyway: sequence, csv, figures)")
     k.set_defaults(func=cmd_link)
 
     r = sub.add_parser("robustness", help="fly a run through a ladder of wind and start noise",

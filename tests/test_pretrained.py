@@ -67,3 +67,18 @@ def test_pretrained_command(capsys: pytest.CaptureFixture, tmp_path: Path) -> No
     assert "no shipped controller 'no-such-controller'" in err and err.count("\n") == 1
     with pytest.raises(PolicyError, match="no shipped controller"):
         load_pretrained("no-such-controller")
+
+
+def test_json_outputs(shipped_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    run = shipped_root.parent / "E"
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["manoeuvres"]["climb"]["episodes"] == 1
+    assert main(["export", str(run), "--out", str(tmp_path / "x"), "--format", "npz",
+                 "--json"]) == 0
+    assert set(json.loads(capsys.readouterr().out)["sha256"]) == {"policy.npz", "policy.json"}
+    assert main(["manoeuvres", "climb", "--json"]) == 0
+    [climb] = json.loads(capsys.readouterr().out)
+    assert climb["name"] == "climb" and any(p["name"] == "x_lim" for p in climb["params"])
+    assert main(["pretrained", "--json"]) == 0
+    assert isinstance(json.loads(capsys.readouterr().out), list)
