@@ -512,4 +512,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m jsbsim_mxs.cli`: run the imported module's main, so the error classes the
+    # subcommand modules raise (jsbsim_mxs.cli.UsageError) are the ones it catches.
+    from jsbsim_mxs.cli import main as _main
+
+    sys.exit(_main())

@@ -28,12 +28,13 @@ def _usage(message: str) -> Exception:
 
 
 MAX_SEED = 2**32 - 1  # numpy's seeds
+MAX_EPISODES = 1_000_000  # per manoeuvre (and level): days of flying
 
 
 def _check_seeds(seed: int, episodes: int = 1) -> None:
     """Episodes are seeded SEED, SEED+1, ...: all of them must be numpy seeds."""
-    if episodes < 1:
-        raise _usage(f"--episodes must be >= 1, got {episodes}")
+    if not 1 <= episodes <= MAX_EPISODES:
+        raise _usage(f"--episodes must be in 1..{MAX_EPISODES:,}, got {episodes}")
     if not 0 <= seed <= MAX_SEED - (episodes - 1):
         raise _usage(f"--seed must be in 0..{MAX_SEED - (episodes - 1):,} (episodes are seeded "
                      f"SEED, SEED+1, ... up to {MAX_SEED:,}), got {seed}")

@@ -216,3 +216,49 @@ def test_bad_path(command: str, arg: str, kind: str, tmp_path: Path,
     lost = [str(p) for p in before if p not in after]
     changed = [str(p) for p in before if p in after and after[p] != before[p]]
     assert not lost and not changed, (argv, lost, changed)
+
+
+# --- numbers: every int and float option with values out of any range ---------------------------
+FLOATS = ("nan", "inf", "-inf", "-1", "0", "1e308", "-1e308")
+INTS = ("-1", "0", "99999999999999999999", "-99999999999999999999")
+# What the rest of the command line is, so that a value that happens to be valid still ends
+# quickly in an error: a run folder with nothing trained, an output that is a file.
+CONTEXT = {"train": ["--out", "{tmp}/afile", "--no-progress", "--no-eval"],
+           "evaluate": ["{run}"], "link": ["{run}"], "robustness": ["{run}", "--no-progress"],
+           "replay": ["{tmp}/no-controls.csv", "--out", "{tmp}/out.csv"],
+           "sweep": ["{tmp}/no-sweep.toml"], "export": ["{run}", "--out", "{tmp}/afile"],
+           "status": ["{run}"], "plot": ["{run}"]}
+
+
+def _number_cases() -> list[tuple[str, str, str]]:
+    cases = []
+    for command, parser in _commands().items():
+        for a in parser._actions:
+            if a.type in (int, float) and a.nargs in (None, "?"):
+                for v in FLOATS if a.type is float else INTS:
+                    cases.append((command, a.option_strings[-1], v))
+    return cases
+
+
+NUMBER_CASES = _number_cases()
+
+
+@pytest.mark.parametrize("command, option, value", NUMBER_CASES,
+                         ids=[" ".join(c) for c in NUMBER_CASES])
+def test_bad_number(command: str, option: str, value: str, tmp_path: Path,
+                    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("someone's file\n")
+    run = _make("run-untrained", tmp_path, "run")
+    context = [c.format(tmp=tmp_path, run=run) for c in CONTEXT.get(command, [])]
+    argv = [command, *context, f"{option}={value}"]
+    before = _snapshot(tmp_path)
+    code = _run(argv)
+    err = capsys.readouterr().err
+    assert "Traceback" not in err, err
+    assert code in (0, 2), (argv, code, err)
+    if code == 2:
+        assert len([line for line in err.splitlines() if "error" in line]) == 1, err
+    after = _snapshot(tmp_path)
+    assert all(after.get(p) == h for p, h in before.items()), argv
+

@@ -791,6 +791,8 @@ def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS, *,
     from ..training.train import RunError, load_run_config
 
     run, out = Path(run), check_export_folder(out)
+    if not run.is_dir():  # before the (slow) ONNX import
+        raise ExportError(f"{run}: no such run folder")
     if "onnx" in formats:
         try:
             import onnx  # noqa: F401
@@ -798,8 +800,6 @@ def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS, *,
         except ImportError as exc:
             raise ExportError(f"ONNX export needs {exc.name}: pip install 'jsbsim-mxs[export]' "
                               "(or leave onnx out of --format)") from None
-    if not run.is_dir():
-        raise ExportError(f"{run}: no such run folder")
     try:
         cfg = load_run_config(run)
     except RunError as exc:
