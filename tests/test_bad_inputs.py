@@ -292,6 +292,39 @@ def test_a_run_killed_before_its_first_checkpoint_restarts(tmp_path: Path) -> No
     assert meta["status"] == "finished" and meta["timesteps_done"] == 1024
 
 
+def test_messages_about_a_trained_run(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    import json
+
+    run = tmp_path / "E"
+    assert main(["train", "--preset", "E", "--steps", "1024", "--set", "ppo.n_steps=512",
+                 "--eval-every", "0", "--no-eval", "--no-progress", "--out", str(run)]) == 0
+    out = capsys.readouterr().out
+    assert out.strip().endswith("model.zip, config.toml, metadata.json")  # --no-eval: no eval/
+    line = one_line_error(capsys, ["link", str(run), "--sequence", "climb"])
+    assert "trained on several manoeuvres" in line and "flies only climb" in line
+    line = one_line_error(capsys, ["evaluate", str(run), "--alpha-noise", "100"])
+    assert "the evaluation options" in line and "alpha_noise" in line
+    # config.toml's total edited below the steps a checkpoint has: refused, not "finished".
+    meta = json.loads((run / "metadata.json").read_text())
+    (run / "metadata.json").write_text(json.dumps({**meta, "status": "interrupted"}))
+    (run / "model.zip").unlink()
+    config = (run / "config.toml").read_text().replace("timesteps = 1024", "timesteps = 512")
+    (run / "config.toml").write_text(config)
+    line = one_line_error(capsys, ["train", "--resume", str(run)])
+    assert "train.timesteps 512 is below the 1,024 steps" in line
+
+
+def test_fit_lateral_reads_a_byte_order_mark(tmp_path: Path, tunnel_rows) -> None:
+    from jsbsim_mxs.aero.lateral_fit import read_tunnel
+
+    header, rows = tunnel_rows
+    some = rows[:50] + rows[-50:]  # both sessions
+    path = _tunnel(tmp_path, "bom.csv", some, header)
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())
+    assert len(read_tunnel(path)) == len(read_tunnel(_tunnel(tmp_path, "plain.csv", some,
+                                                             header))) == 100
+
+
 # --- values accepted silently before ------------------------------------------------------------
 @pytest.mark.parametrize("argv, why", [
     (["robustness", "{tmp}/run", "--seed", str(2**64)], "--seed must be in 0..4,294,967,246"),
