@@ -314,3 +314,14 @@ def test_gym_make_takes_the_options():
     env = gym.make("jsbsim_mxs/Climb-v0", condition="outdoor")
     _, info = env.reset(seed=0)
     assert info["airframe"] and 0 <= info["latency"] <= 2
+
+
+def test_a_run_trained_outdoors_exports(tmp_path):
+    # The layout check flies the true state: the run's sensor errors and latency stay out of it.
+    from jsbsim_mxs.cli import main
+
+    run, out = tmp_path / "run", tmp_path / "exported"
+    assert main(["train", "--preset", "E-robust", "--steps", "2048", "--seed", "1", "--out",
+                 str(run), "--no-progress", "--no-eval"]) == 0
+    assert main(["export", str(run), "--out", str(out), "--format", "npz"]) == 0
+    assert (out / "policy.npz").is_file()

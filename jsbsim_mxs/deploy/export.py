@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ..envs.options import DISTURBANCE_KEYS
 from ..files import OutputError, check_output_folder, make_folder
 
 FORMATS = ("onnx", "npz", "c")
@@ -812,7 +813,9 @@ def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS, *,
     name = BEST_MODEL if best else MODEL
     actor = load_actor(run, name)
     env_kwargs = cfg.env_kwargs()
-    env = MXSEnv(**env_kwargs)
+    # What each element means does not depend on the air or the sensors: the layout is checked
+    # on the true state, without the run's wind, airframe, latency or sensor errors.
+    env = MXSEnv(**{k: v for k, v in env_kwargs.items() if k not in DISTURBANCE_KEYS})
     layout = observation_layout(env_kwargs)
     _check_layout(env, layout)
     obs0, info = env.reset(seed=0)
