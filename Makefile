@@ -1,12 +1,18 @@
 # Two commands do it all on a fresh machine:
 #   make run    create .venv, install (with the sweep extra: Ray Tune, Optuna), check the
-#               aircraft, train the climb agent (run E)
+#               aircraft, train the climb agent (run E); the last line says how it compares
+#               with docs/RESULTS.md
 #   make test   run the test suite
 VENV ?= .venv
 PY := $(VENV)/bin/python
 # A CPU build of torch where one is at hand (pip looks on this machine's disk first); set
 # TORCH_SPEC=torch to take whatever pip picks, or install torch yourself beforehand.
 TORCH_SPEC ?= torch>=2.3,<2.14
+
+# make run trains into this folder (a new one each time unless given: make run RUN_E=runs/x)
+ifndef RUN_E
+RUN_E := runs/E-$(shell date +%Y%m%d-%H%M%S)
+endif
 
 .PHONY: setup run test lint clean
 
@@ -20,7 +26,8 @@ $(VENV)/.installed: pyproject.toml
 
 run: setup
 	$(VENV)/bin/jsbsim-mxs generate --check
-	$(VENV)/bin/jsbsim-mxs train --preset E
+	$(VENV)/bin/jsbsim-mxs train --preset E --out $(RUN_E)
+	$(PY) -m jsbsim_mxs.evaluation.standing $(RUN_E)
 
 test: setup
 	$(VENV)/bin/python -m pytest -q

@@ -141,6 +141,9 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from .evaluation.evaluate import evaluate_run
+    from .training.kernels import apply_for_run
+
+    apply_for_run(Path(args.run))  # the kernels it trained on, before torch computes
 
     _check_seeds(args.seed, args.episodes)
     noise = {"airspeed_noise": args.airspeed_noise, "alpha_noise": args.alpha_noise,

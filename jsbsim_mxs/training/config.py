@@ -195,6 +195,9 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         "eval_episodes": (1, _int(0)),  # episodes of the evaluation after training; 0 skips it
         "eval_every": (20_000, _int(0)),  # steps between evaluations during training; 0: none
         "eval_during_episodes": (3, _int(1)),  # episodes per manoeuvre of each of those
+        # The same float operations on every x86 CPU (ATen default kernels, MKL COMPATIBLE;
+        # jsbsim_mxs.training.kernels); false: the machine's fastest. Written only when false
+        "reproducible": (True, _BOOL),
     },
     "normalize": {  # SB3 VecNormalize; written only when obs or reward is on
         "obs": (False, _BOOL),
@@ -360,7 +363,7 @@ class RunConfig:
                 items = [(k, v) for k, v in values.items()
                          if (k, v) not in (("algo", "PPO"), ("lr_schedule", "constant"),
                                            ("advantage_norm", "minibatch"),
-                                           ("reward_scale", ()))]
+                                           ("reward_scale", ()), ("reproducible", True))]
             else:
                 items = values.items()
             if table == "ppo":  # the published keys, then any others in name order

@@ -23,7 +23,13 @@ separate env: success rate, terminal reward and end reasons go to TensorBoard (`
 manoeuvre for multi-manoeuvre runs) and to evaluations.csv, and the best so far (success rate,
 then terminal reward; means over manoeuvres) is kept as best_model.zip. That evaluation uses no
 global random generator, so it leaves training exactly as it would be without it, and sees the
-observations normalised with the statistics of that moment, frozen.
+observations normalised with the statistics of that moment, frozen. Each evaluation's row
+carries the run's training wall time when it finished (`wall_time_s`, every session counted):
+`jsbsim_mxs.evaluation.timing` reads the time to the first success from it.
+
+Before torch computes anything the trainer chooses its CPU kernels (`jsbsim_mxs.training.kernels`:
+with `train.reproducible`, the default, the same float operations on any x86 CPU) and records
+them in metadata.json under "kernels".
 """
 
 from __future__ import annotations
@@ -44,7 +50,7 @@ from pathlib import Path
 from typing import Any
 
 from ..files import make_folder, write_atomic
-from . import normalize, rewardscale, runs
+from . import kernels, normalize, rewardscale, runs
 from .algorithms import OFF_POLICY, build_model, model_class
 from .config import MAX_TIMESTEPS, RunConfig
 from .runs import RunError
@@ -349,9 +355,12 @@ class _Session:
                 "timesteps": steps, "session": len(self.meta["sessions"]),
                 "success_rate": head["success_rate"],
                 "terminal_reward_mean": head["terminal_reward_mean"], "metric": BEST_METRIC}
+        # Training wall time of the run (every session) when this evaluation was done.
+        wall = sum(s.get("wall_time_s", 0.0) for s in self.meta["sessions"][:-1]) + self.wall()
         rows = []
         for name, r in result.items():
             rows.append({"session": len(self.meta["sessions"]), "timesteps": steps,
+                         "wall_time_s": f"{wall:.2f}",
                          "manoeuvre": name, "episodes": r["episodes"],
                          **{k: repr(float(r[k])) for k in (
                              "success_rate", "terminal_reward_mean", "terminal_reward_std",
@@ -537,11 +546,12 @@ def _check_env(cfg: RunConfig) -> None:
         raise RunError(f"{cfg.source}: the environment refuses these settings: {exc}") from None
 
 
-def _threads() -> None:
-    import torch
-
-    # One thread per process: these networks are tiny, and two runs share two cores.
-    torch.set_num_threads(int(os.environ.get("JSBSIM_MXS_TORCH_THREADS", "1")))
+def _kernels(reproducible: bool) -> dict[str, Any]:
+    """Choose the CPU kernels and threads (`jsbsim_mxs.training.kernels`) before torch computes."""
+    try:
+        return kernels.apply(reproducible)
+    except kernels.KernelError as exc:
+        raise RunError(str(exc)) from None
 
 
 def train(cfg: RunConfig, out: Path, *, resume: bool = False, progress: bool = True,
@@ -563,9 +573,9 @@ def train(cfg: RunConfig, out: Path, *, resume: bool = False, progress: bool = T
         _restart_if_nothing_saved(out, cfg)
         runs.check_new_folder(out)
         _check_env(cfg)
-        _threads()
+        chosen = _kernels(bool(cfg.train["reproducible"]))
         _stop_early(stop)
-        path = _new_run(cfg, out, requested, total, argv, progress, stop)
+        path = _new_run(cfg, out, requested, total, argv, progress, stop, chosen)
     _after(stop, out)
     return path
 
@@ -585,7 +595,7 @@ def _restart_if_nothing_saved(out: Path, cfg: RunConfig) -> None:
 
 
 def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[str],
-             progress: bool, stop: _Stop) -> Path:
+             progress: bool, stop: _Stop, chosen: dict[str, Any]) -> Path:
     from ..aero.fits import load_fits
 
     seed = int(cfg.train["seed"])
@@ -605,7 +615,7 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
             "n_envs": int(cfg.train["n_envs"]), "algo": cfg.algo,
             "normalize": cfg.normalized, "versions": _versions(), **_git_state(),
             "fits_sha256": load_fits().sha256, "config": runs.CONFIG, "started": _now(),
-            "manoeuvres": _manoeuvre_sources(cfg),
+            "manoeuvres": _manoeuvre_sources(cfg), "kernels": chosen,
             "status": "running", "timesteps_done": 0, "wall_time_s": 0.0, "steps_per_s": None,
             "best": None, "last_checkpoint": None, "pid": os.getpid(),
             "host": socket.gethostname(), "heartbeat": _now(),
@@ -716,7 +726,9 @@ def resume_run(run: Path, *, steps: int | None = None, progress: bool = True,
         raise RunError(f"{run / runs.CONFIG}: train.timesteps {total:,} is below the {start:,} "
                        f"steps the checkpoint has; give a new total: --resume {run} --steps N "
                        f"(N > {start:,})")
-    _threads()
+    # A run from before kernels were recorded trained on the machine's own: resume it on those.
+    reproducible = bool(cfg.train["reproducible"]) and "kernels" in meta
+    chosen = _kernels(reproducible)
     with _Stop() as stop, runs.RunLock(run):
         for note in notes:
             print(f"note: {note}", file=sys.stderr)
@@ -754,7 +766,8 @@ def resume_run(run: Path, *, steps: int | None = None, progress: bool = True,
         meta.update(format=runs.FORMAT, format_version=runs.FORMAT_VERSION,
                     timesteps_planned=total, timesteps_done=start, pid=os.getpid(),
                     host=socket.gethostname(), resumed_from=start_file.name)
-        meta["sessions"].append(_session_entry(argv, start, start_file.name))
+        meta["sessions"].append({**_session_entry(argv, start, start_file.name),
+                                 "kernels": chosen})
         runs.append_command(run, argv)
         model.tensorboard_log = str(run / runs.TB)  # the folder may have moved
         # PPO.load re-seeds every generator with the run's seed and queues that seed for the
