@@ -325,3 +325,21 @@ def test_a_run_trained_outdoors_exports(tmp_path):
                  str(run), "--no-progress", "--no-eval"]) == 0
     assert main(["export", str(run), "--out", str(out), "--format", "npz"]) == 0
     assert (out / "policy.npz").is_file()
+
+
+def test_the_robust_bar_names_each_level_short_of_it():
+    from jsbsim_mxs.evaluation import robustness
+
+    def level(name, rate):
+        return {"name": name, "manoeuvres": {"climb": {"success_rate": rate}}}
+
+    result = {"manoeuvres": ["climb"], "levels": [
+        level("calm", 1.0), level("turbulence light", 0.9), level("turbulence moderate", 0.76),
+        level("outdoor", 0.66)]}
+    assert robustness.bar_misses(result) == {
+        "climb": ["turbulence moderate 76% < 80%", "outdoor 66% < 80%"]}
+    result["levels"][2] = level("turbulence moderate", 0.8)
+    result["levels"][3] = level("outdoor", 0.8)
+    assert robustness.bar_misses(result) == {"climb": []}
+    with pytest.raises(robustness.LadderError, match="no level 'outdoor'"):
+        robustness.bar_misses({"manoeuvres": ["climb"], "levels": result["levels"][:3]})

@@ -62,6 +62,9 @@ DATA = Path(__file__).resolve().parent.parent / "data"
 LADDER_FILE = DATA / "ladder.toml"
 #: The named ladders of `jsbsim-mxs robustness --ladder NAME`.
 LADDER_FILES = {"default": LADDER_FILE, "outdoor": DATA / "ladder_outdoor.toml"}
+#: The robust recipes' bar (issue 24): the least success rate per level, over 50 seeded
+#: episodes of the deterministic policy, that a run must reach on every level to count.
+ROBUST_BAR = {"turbulence light": 0.9, "turbulence moderate": 0.8, "outdoor": 0.8}
 OUT_DIR = "robustness"
 BATCH = 50  # envs flown in lockstep at most (each holds a JSBSim instance)
 
@@ -387,6 +390,24 @@ def write_outputs(run: str | os.PathLike[str], result: dict[str, Any],
         for tmp in temps.values():
             Path(tmp).unlink(missing_ok=True)
     return folder
+
+
+def bar_misses(result: dict[str, Any], bar: dict[str, float] = ROBUST_BAR
+               ) -> dict[str, list[str]]:
+    """Per manoeuvre, the levels of `bar` where the run's success rate falls short, as
+    "name 76% < 80%" (empty: the run meets the bar). A level of `bar` the result lacks is a
+    LadderError: a bar is judged on the levels it names, flown."""
+    levels = {lv["name"]: lv for lv in result["levels"]}
+    missing = [name for name in bar if name not in levels]
+    if missing:
+        raise LadderError(f"the result has no level {missing[0]!r}; fly a ladder that has "
+                          f"{', '.join(map(repr, bar))} (--ladder outdoor or default)")
+    out: dict[str, list[str]] = {}
+    for m in result["manoeuvres"]:
+        out[m] = [f"{name} {levels[name]['manoeuvres'][m]['success_rate']:.0%} < {least:.0%}"
+                  for name, least in bar.items()
+                  if levels[name]["manoeuvres"][m]["success_rate"] < least]
+    return out
 
 
 def format_table(result: dict[str, Any]) -> str:
