@@ -140,8 +140,8 @@ def test_preset_names_are_case_insensitive_and_checked():
     assert preset_path("g").name == "G.toml"
     with pytest.raises(ConfigError,
                        match="A, A-recipe, A-robust, A-wind, B, B-recipe, C, C-recipe, "
-                             "C-robust, C-wind, D, D-recipe, E, E-robust, E-wind, F, F-recipe, "
-                             "G, G-recipe, roll"):
+                             "C-robust, C-wind, D, D-recipe, E, E-fast, E-robust, E-wind, F, "
+                             "F-recipe, G, G-recipe, roll"):
         load_preset("Z")
 
 

@@ -32,7 +32,7 @@ def _rewrite(run: Path, success_at: int | None, drop_wall: bool = False) -> None
     for row in rows:
         row["success_rate"] = "1.0" if int(row["timesteps"]) == success_at else "0.0"
         if drop_wall:
-            row["wall_time_s"] = ""
+            row["wall_time_s"] = row["cpu_time_s"] = ""
     with (run / runs.EVALUATIONS).open("w", newline="") as fh:
         writer = csv.DictWriter(fh, runs.EVALUATION_COLUMNS)
         writer.writeheader()
@@ -43,8 +43,10 @@ def test_evaluations_carry_the_wall_time(evaluated_run: Path) -> None:
     rows = runs.read_evaluations(evaluated_run)
     assert [int(r["timesteps"]) for r in rows] == [512, 1024, 1536, 2048]
     walls = [float(r["wall_time_s"]) for r in rows]
+    cpus = [float(r["cpu_time_s"]) for r in rows]
     meta = json.loads((evaluated_run / "metadata.json").read_text())
     assert 0 < walls[0] < walls[1] < walls[2] < walls[3] <= meta["wall_time_s"] + 0.01
+    assert 0 < cpus[0] < cpus[1] < cpus[2] < cpus[3] <= meta["sessions"][0]["cpu_time_s"] + 0.01
 
 
 def test_first_passing_evaluation(evaluated_run: Path, tmp_path: Path, capsys) -> None:
@@ -55,12 +57,13 @@ def test_first_passing_evaluation(evaluated_run: Path, tmp_path: Path, capsys) -
     wall = {int(r["timesteps"]): float(r["wall_time_s"]) for r in runs.read_evaluations(run)}
     _rewrite(run, 1024)
     got = timing.time_to_success(run)
-    assert got["steps"] == 1024 and got["wall_time_s"] == wall[1024]
+    assert got["steps"] == 1024 and got["wall_time_s"] == wall[1024] and got["cpu_time_s"] > 0
     assert not got["estimated"] and got["evaluations_before"] == 1
     _rewrite(run, 1536, drop_wall=True)  # a run from before the column: interpolated
     got = timing.time_to_success(run)
     meta = json.loads((run / "metadata.json").read_text())
-    assert got["estimated"] and got["wall_time_s"] == pytest.approx(
+    assert got["estimated"] and got["cpu_time_s"] is None
+    assert got["wall_time_s"] == pytest.approx(
         meta["wall_time_s"] * 1536 / 2048)
     _rewrite(run, None)
     assert timing.time_to_success(run)["steps"] is None
@@ -69,11 +72,12 @@ def test_first_passing_evaluation(evaluated_run: Path, tmp_path: Path, capsys) -
 
 
 def test_median_counts_runs_that_never_passed() -> None:
-    done = [{"steps": 1, "wall_time_s": t} for t in (30.0, 10.0)]
-    never = {"steps": None, "wall_time_s": None}
+    done = [{"steps": 1, "wall_time_s": t, "cpu_time_s": None} for t in (30.0, 10.0)]
+    never = {"steps": None, "wall_time_s": None, "cpu_time_s": None}
     assert timing.median_time([*done, never]) == 30.0
     assert timing.median_time([*done, never, never]) is None
     assert timing.median_time(done) == 20.0
+    assert timing.median_time(done, "cpu_time_s") is None  # a run without the column
 
 
 def test_bad_evaluations_file_is_one_line(evaluated_run: Path, tmp_path: Path, capsys) -> None:

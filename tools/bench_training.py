@@ -82,7 +82,8 @@ def _venv(cfg, null: bool):
 def _learn(cfg, null: bool, steps: int) -> tuple[float, float, object]:
     from jsbsim_mxs.training.algorithms import build_model
 
-    model = build_model(cfg.algo, _venv(cfg, null), cfg.algo_kwargs(), seed=0)
+    model = build_model(cfg.algo, _venv(cfg, null), cfg.algo_kwargs(), seed=0,
+                        tensorboard_log=None)
     t0, c0 = time.perf_counter(), time.process_time()
     model.learn(steps)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0

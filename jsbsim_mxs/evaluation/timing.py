@@ -5,10 +5,12 @@ evaluation (during training) that passes the success test, per run and median ov
 
 An evaluation passes when every episode of every manoeuvre it flew succeeded (success rate 1 in
 each manoeuvre's row of evaluations.csv). The time is the run's training wall time when that
-evaluation finished (evaluations.csv's wall_time_s, every session counted). Runs trained before
-that column existed get it interpolated from metadata.json's sessions (steps and wall time of
-each), marked "≈". A run that never passed counts as not reached; the median over runs is over
-all of them (not reached sorts last), so it exists only when at least half the runs passed.
+evaluation finished (evaluations.csv's wall_time_s, every session counted), and its CPU time
+(cpu_time_s: what the training process itself used, the steadier number when other processes
+share the core). Runs trained before those columns existed get the wall time interpolated from
+metadata.json's sessions (steps and wall time of each), marked "≈", and no CPU time. A run
+that never passed counts as not reached; the median over runs is over all of them (not reached
+sorts last), so it exists only when at least half the runs passed.
 """
 
 from __future__ import annotations
@@ -53,12 +55,13 @@ def time_to_success(run: Path) -> dict[str, Any]:
         raise runs.RunError(f"{run / runs.EVALUATIONS}: a row without a readable "
                             f"timesteps/success_rate ({type(exc).__name__}: {exc})") from None
     out: dict[str, Any] = {"run": str(run), "steps": None, "wall_time_s": None,
-                           "estimated": False, "evaluations": len(evals)}
+                           "cpu_time_s": None, "estimated": False, "evaluations": len(evals)}
     for i, steps in enumerate(sorted(evals)):
         rows = evals[steps]
         if all(float(r["success_rate"]) >= 1.0 for r in rows):
             wall = rows[-1].get("wall_time_s") or ""
-            out.update(steps=steps, evaluations_before=i)
+            cpu = rows[-1].get("cpu_time_s") or ""
+            out.update(steps=steps, evaluations_before=i, cpu_time_s=float(cpu) if cpu else None)
             if wall:
                 out["wall_time_s"] = float(wall)
             else:
@@ -67,11 +70,12 @@ def time_to_success(run: Path) -> dict[str, Any]:
     return out
 
 
-def median_time(results: list[dict[str, Any]]) -> float | None:
-    """Median wall time over runs, a run that never passed counting as longer than any; None
-    when that median is a run that never passed."""
-    times = sorted((r["wall_time_s"] if r["steps"] is not None else float("inf"))
-                   for r in results)
+def median_time(results: list[dict[str, Any]], key: str = "wall_time_s") -> float | None:
+    """Median time (`key`) over runs, a run that never passed counting as longer than any; None
+    when that median is a run that never passed, or a passed run lacks the time."""
+    if any(r["steps"] is not None and r.get(key) is None for r in results):
+        return None
+    times = sorted((r[key] if r["steps"] is not None else float("inf")) for r in results)
     if not times:
         return None
     n = len(times)
@@ -88,19 +92,21 @@ def _fmt(seconds: float | None, estimated: bool = False) -> str:
 
 def table(results: list[dict[str, Any]]) -> str:
     """Markdown: one row per run, then the median."""
-    lines = ["| run | first success at | time to success | evaluations before |",
-             "| --- | --- | --- | --- |"]
+    lines = ["| run | first success at | time to success | CPU time to success | "
+             "evaluations before |", "| --- | --- | --- | --- | --- |"]
     for r in results:
         if r["steps"] is None:
             lines.append(f"| {Path(r['run']).name} | not reached ({r['evaluations']} "
-                         "evaluations) | - | - |")
+                         "evaluations) | - | - | - |")
         else:
             lines.append(f"| {Path(r['run']).name} | {r['steps']:,} steps | "
-                         f"{_fmt(r['wall_time_s'], r['estimated'])} | {r['evaluations_before']} |")
+                         f"{_fmt(r['wall_time_s'], r['estimated'])} | {_fmt(r['cpu_time_s'])} | "
+                         f"{r['evaluations_before']} |")
     passed = sum(r["steps"] is not None for r in results)
     est = any(r["estimated"] for r in results if r["steps"] is not None)
     lines.append(f"| median of {len(results)} ({passed} reached) | | "
-                 f"{_fmt(median_time(results), est)} | |")
+                 f"{_fmt(median_time(results), est)} | "
+                 f"{_fmt(median_time(results, 'cpu_time_s'))} | |")
     return "\n".join(lines)
 
 
@@ -115,8 +121,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     if args.json:
-        print(json.dumps({"runs": results, "median_wall_time_s": median_time(results)},
-                         indent=2))
+        print(json.dumps({"runs": results, "median_wall_time_s": median_time(results),
+                          "median_cpu_time_s": median_time(results, "cpu_time_s")}, indent=2))
     else:
         print(table(results))
     return 0

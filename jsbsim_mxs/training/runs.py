@@ -77,7 +77,8 @@ VECNORMALIZE = normalize.VECNORMALIZE
 STATE_MEMBER = "jsbsim_mxs_state.json"
 EVALUATION_COLUMNS = ("session", "timesteps", "manoeuvre", "episodes", "success_rate",
                       "terminal_reward_mean", "terminal_reward_std", "episode_reward_mean",
-                      "steps_mean", "end_reasons", "best", "wall_time_s")
+                      "steps_mean", "end_reasons", "best", "wall_time_s",
+                      "cpu_time_s")
 
 __all__ = ["BEST_MODEL", "CHECKPOINTS", "CONFIG", "EVAL", "METADATA", "MODEL", "OutputError",
            "RunError", "RunLock", "atomic_path", "check_output", "write_atomic"]

@@ -24,8 +24,8 @@ manoeuvre for multi-manoeuvre runs) and to evaluations.csv, and the best so far 
 then terminal reward; means over manoeuvres) is kept as best_model.zip. That evaluation uses no
 global random generator, so it leaves training exactly as it would be without it, and sees the
 observations normalised with the statistics of that moment, frozen. Each evaluation's row
-carries the run's training wall time when it finished (`wall_time_s`, every session counted):
-`jsbsim_mxs.evaluation.timing` reads the time to the first success from it.
+carries the run's training wall and CPU time when it finished (`wall_time_s`, `cpu_time_s`,
+every session counted): `jsbsim_mxs.evaluation.timing` reads the time to the first success.
 
 Before torch computes anything the trainer chooses its CPU kernels (`jsbsim_mxs.training.kernels`:
 with `train.reproducible`, the default, the same float operations on any x86 CPU) and records
@@ -302,6 +302,7 @@ class _Session:
         self.reasons_seen: dict[str, set[str]] = {}
         self.snapshot: tuple[int, dict[str, Any]] | None = None
         self.t0 = time.perf_counter()
+        self.c0 = time.process_time()  # CPU time: the steady measure on a shared core
         self.last_beat = 0.0
         self.bar: Any = None
         self.rewards: deque[float] = deque(maxlen=20)
@@ -315,7 +316,9 @@ class _Session:
 
     def update_meta(self, **fields: Any) -> None:
         session = self.meta["sessions"][-1]
-        session.update(wall_time_s=round(self.wall(), 2), to_steps=int(self.steps_now))
+        session.update(wall_time_s=round(self.wall(), 2),
+                       cpu_time_s=round(time.process_time() - self.c0, 2),
+                       to_steps=int(self.steps_now))
         walls = [s.get("wall_time_s", 0.0) for s in self.meta["sessions"]]
         trained = [max(0, s.get("to_steps", 0) - s.get("from_steps", 0))
                    for s in self.meta["sessions"]]
@@ -356,11 +359,13 @@ class _Session:
                 "success_rate": head["success_rate"],
                 "terminal_reward_mean": head["terminal_reward_mean"], "metric": BEST_METRIC}
         # Training wall time of the run (every session) when this evaluation was done.
-        wall = sum(s.get("wall_time_s", 0.0) for s in self.meta["sessions"][:-1]) + self.wall()
+        before = self.meta["sessions"][:-1]
+        wall = sum(s.get("wall_time_s", 0.0) for s in before) + self.wall()
+        cpu = sum(s.get("cpu_time_s", 0.0) for s in before) + time.process_time() - self.c0
         rows = []
         for name, r in result.items():
             rows.append({"session": len(self.meta["sessions"]), "timesteps": steps,
-                         "wall_time_s": f"{wall:.2f}",
+                         "wall_time_s": f"{wall:.2f}", "cpu_time_s": f"{cpu:.2f}",
                          "manoeuvre": name, "episodes": r["episodes"],
                          **{k: repr(float(r[k])) for k in (
                              "success_rate", "terminal_reward_mean", "terminal_reward_std",
