@@ -138,10 +138,8 @@ def test_preset_file_writes_out_every_ppo_key_under_a_comment_header(name):
 def test_preset_names_are_case_insensitive_and_checked():
     assert load_preset("e") == load_preset("E")
     assert preset_path("g").name == "G.toml"
-    with pytest.raises(ConfigError,
-                       match="A, A-recipe, A-robust, A-wind, B, B-recipe, C, C-recipe, "
-                             "C-robust, C-wind, D, D-recipe, E, E-fast, E-robust, E-wind, F, "
-                             "F-recipe, G, G-recipe, roll"):
+    # The message lists every preset, in order.
+    with pytest.raises(ConfigError, match=re.escape(", ".join(sorted(PRESETS)))):
         load_preset("Z")
 
 
