@@ -17,9 +17,9 @@ It also registers the four published manoeuvres and the 6-DoF `roll` with the ma
 (`jsbsim_mxs.manoeuvres`, docs/MANOEUVRE-API.md).
 """
 
-__version__ = "0.1.0"
-
-import sys
+import json
+from importlib.resources import files
+from typing import Any
 
 from .envs import (
     rewards,  # noqa: F401 - registers the published four
@@ -37,6 +37,7 @@ from .manoeuvres import (
     register_manoeuvre,
     registered_manoeuvres,
 )
+from .version import __version__
 
 MANOEUVRE_IDS = {"descent": "Descent", "hover": "Hover", "turnaround": "Turnaround",
                  "climb": "Climb"}
@@ -48,36 +49,40 @@ __all__ = [
 ]
 
 
+try:
+    from gymnasium.envs.registration import register as _gym_register
+    from gymnasium.envs.registration import registry as _registry
+except ImportError:  # the generator and reference model work without Gymnasium
+    _gym_register = _registry = None
+
+
 def _register() -> None:
-    try:
-        from gymnasium.envs.registration import register, registry
-    except ImportError:  # the generator and reference model work without Gymnasium
+    if _gym_register is None:
         return
     entry = "jsbsim_mxs.envs.env:MXSEnv"
-    if "jsbsim_mxs/MXS-v0" not in registry:
-        register(id="jsbsim_mxs/MXS-v0", entry_point=entry)
-    if "jsbsim_mxs/MXS6-v0" not in registry:
-        register(id="jsbsim_mxs/MXS6-v0", entry_point="jsbsim_mxs.envs.env6:MXS6Env")
+    if "jsbsim_mxs/MXS-v0" not in _registry:
+        _gym_register(id="jsbsim_mxs/MXS-v0", entry_point=entry)
+    if "jsbsim_mxs/MXS6-v0" not in _registry:
+        _gym_register(id="jsbsim_mxs/MXS6-v0", entry_point="jsbsim_mxs.envs.env6:MXS6Env")
     for manoeuvre, label in MANOEUVRE_IDS.items():
         env_id = f"jsbsim_mxs/{label}-v0"
-        if env_id not in registry:
-            register(id=env_id, entry_point=entry, kwargs={"manoeuvre": manoeuvre})
-    from .training.config import PRESETS, load_preset_env, preset_env_id
-
-    for name in PRESETS:
-        env_id = preset_env_id(name)
-        if env_id not in registry:
-            cfg = load_preset_env(name)
-            kwargs = cfg.env_kwargs()
+        if env_id not in _registry:
+            _gym_register(id=env_id, entry_point=entry, kwargs={"manoeuvre": manoeuvre})
+    # The presets' ids come from a file derived from the presets (tools/preset_files.py keeps it
+    # current, tests/test_zoo.py checks it), so registering them runs no training code.
+    ids = json.loads(files("jsbsim_mxs.presets").joinpath("env_ids.json").read_text("utf-8"),
+                     object_hook=_untag)
+    for env_id, spec in ids.items():
+        if env_id not in _registry:
             # The preset's env (MXS-v0, or MXS6-v0 for six_dof) with its settings as kwargs.
-            register(id=env_id, entry_point=registry[cfg.env_id()].entry_point, kwargs=kwargs)
+            _gym_register(id=env_id, entry_point=_registry[spec["env"]].entry_point,
+                          kwargs=spec["kwargs"])
+
+
+def _untag(obj: dict[str, Any]) -> Any:
+    """env_ids.json writes a tuple as {"tuple": [...]}, so the kwargs come back as the config
+    resolves them (waypoints as tuples, ranges as lists)."""
+    return tuple(obj["tuple"]) if set(obj) == {"tuple"} else obj
 
 
 _register()
-
-# SB3 model zips trained before the package was grouped by stage (a run with
-# train.lr_schedule = "linear") pickle the class `jsbsim_mxs.algorithms.LinearSchedule` by name;
-# this alias lets them unpickle. The module is loaded anyway (config needs it), without torch.
-from .training import algorithms as _algorithms  # noqa: E402
-
-sys.modules.setdefault("jsbsim_mxs.algorithms", _algorithms)

@@ -1,4 +1,9 @@
-"""`jsbsim-mxs`: the command line. Each subcommand's --help says what it does."""
+"""`jsbsim-mxs`: the command line. Each subcommand's --help says what it does.
+
+Length: one room, the dispatcher with the commands of the aircraft, flight and policy stages
+(each a short `cmd_*` over its stage's module); the training commands are in `train_cli`, the
+sweep's in `tune.sweep_cli`, the reports' in `reports`.
+"""
 
 from __future__ import annotations
 
@@ -7,15 +12,54 @@ import contextlib
 import json
 import math
 import sys
+import tempfile
 from pathlib import Path
+from typing import Any
 
-from .aero.fits import FitsError, load_fits
+from lxml import etree
+
+from . import manoeuvres as api
+from .aero import lateral_fit, xml
+from .aero.fits import FitsError, default_fits_path, load_fits
+from .deploy import pretrained
+from .deploy.export import ExportError, check_export_folder, export_run, parse_formats
+from .deploy.pretrained import PretrainedError
+from .evaluation import bench
+from .files import (
+    OutputError,
+    check_output,
+    check_output_folder,
+    make_folder,
+    read_input_text,
+    temp_name,
+    write_all,
+    write_atomic,
+)
+from .flight import fidelity, replay, trajectory
+from .flight.replay import ReplayError
+from .flight.scenario import ScenarioError, run_scenario, scenario_names
+from .flight.sim import SimulationError, Simulator, Start
+from .flight.trajectory import TrajectoryError
+from .flight.trim import TrimError, find_trim
+from .manoeuvres import ManoeuvreError
+from .paths import jsbsim_root
+from .plots import lateral_plots
+from .policy import PolicyError
+from .reports import add_results_command
+from .train_cli import add_training_commands
+from .training.config import ConfigError
+from .training.runs import RunError
+from .tune.sweep import SweepError
+from .tune.sweep_cli import add_sweep_command
+from .usage import UsageError
+from .version import __version__
 
 EPILOG = """examples:
   jsbsim-mxs generate --check          are the committed aircraft files up to date?
   jsbsim-mxs fit-lateral --data ../shared/wind_tunnel/mxs2_lateral.csv --write
   jsbsim-mxs trim --airspeed 15        the JSBSim model's level-flight trim
   jsbsim-mxs replay controls.csv --out states.csv
+  jsbsim-mxs scenario mxs2_doublet --out scenarios   a stock JSBSim scenario's CSV
   jsbsim-mxs validate                  JSBSim against the reference equations
   jsbsim-mxs bench --json              simulator and environment speed
   jsbsim-mxs train --preset E          train the paper's climb agent (run E)
@@ -28,11 +72,8 @@ EPILOG = """examples:
   jsbsim-mxs evaluate runs/NAME --policy exported/NAME   fly the export, no torch
   jsbsim-mxs manoeuvres examples/perch.py:Perch   a manoeuvre's parameters
   jsbsim-mxs sweep my_sweep.toml       many seeds and settings on Ray Tune, resumable
+  jsbsim-mxs results seed-table --name E runs/E-s*   result tables (results --help lists them)
 """
-
-
-class UsageError(Exception):
-    """A bad option value: reported in one line with exit code 2."""
 
 
 def _number(option: str, value: float, lo: float, hi: float, unit: str = "") -> float:
@@ -45,7 +86,6 @@ def _number(option: str, value: float, lo: float, hi: float, unit: str = "") -> 
 def _check_finite(files: dict[Path, bytes]) -> None:
     """Every number in the generated XML is finite: fits that pass their checks could still
     overflow a table to inf or NaN, and JSBSim would then abort every later command."""
-    from lxml import etree
 
     for path, content in files.items():
         root = etree.fromstring(content)
@@ -63,10 +103,6 @@ def _check_finite(files: dict[Path, bytes]) -> None:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from .aero import xml
-    from .files import make_folder, write_all
-    from .paths import jsbsim_root
-
     fits = load_fits(args.fits)
     root = Path(args.root) if args.root else jsbsim_root()
     if root.exists() and not root.is_dir():
@@ -104,16 +140,12 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 
 def cmd_fit_lateral(args: argparse.Namespace) -> int:
-    from .aero import lateral_fit
-    from .aero.fits import default_fits_path
-
     data = Path(args.data) if args.data else lateral_fit.default_data_path()
     if not args.data and not data.is_file():
         raise UsageError(f"no --data given and the shared tunnel file {data} is not there")
     fits_path = Path(args.fits) if args.fits else default_fits_path()
     fits = load_fits(fits_path)
     if args.out_figures is not None:  # refused now, not after the fit
-        from .files import check_output_folder
 
         check_output_folder(args.out_figures)
 
@@ -127,8 +159,6 @@ def cmd_fit_lateral(args: argparse.Namespace) -> int:
     print(json.dumps(report.as_dict(), indent=1) if args.json
           else lateral_fit.format_report(report))
     if args.out_figures:
-        from .plots import lateral_plots
-
         target = lateral_fit.target_coefficients(report.data, fits)
         for path in lateral_plots.draw_all(report.result.model, report.data, target,
                                            report.screening.keep, Path(args.out_figures)):
@@ -136,7 +166,6 @@ def cmd_fit_lateral(args: argparse.Namespace) -> int:
     if args.write:
         alpha = fits.published_trim(15.0).alpha_deg
         section = lateral_fit.toml_section(report.params, data.name, alpha)
-        from .files import read_input_text, temp_name, write_atomic
 
         old = read_input_text(fits_path)
         try:
@@ -162,9 +191,6 @@ def cmd_fit_lateral(args: argparse.Namespace) -> int:
 
 
 def cmd_trim(args: argparse.Namespace) -> int:
-    from .flight.sim import Simulator
-    from .flight.trim import find_trim
-
     fits = load_fits(args.fits)
     t = find_trim(Simulator(), args.airspeed)
     published = next((p for p in fits.trim if math.isclose(p.airspeed_mps, args.airspeed)), None)
@@ -193,9 +219,6 @@ def cmd_trim(args: argparse.Namespace) -> int:
 
 
 def _start_from(args: argparse.Namespace, fits):
-    from .flight.sim import Simulator, Start
-    from .flight.trim import find_trim
-
     _number("--airspeed", args.airspeed, 10.0, 25.0, " m/s")
     for option in ("alpha", "pitch"):
         if getattr(args, option) is not None:
@@ -219,9 +242,6 @@ def _start_from(args: argparse.Namespace, fits):
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .files import check_output
-    from .flight import replay, trajectory
-
     out = check_output(args.out)
     if Path(args.controls).resolve() == out.resolve():
         raise UsageError(f"--out {out} is the controls file itself; choose another output")
@@ -247,9 +267,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
 MAX_STATES = 10_000  # about 20 ms each: a few minutes at most
 
 
-def cmd_validate(args: argparse.Namespace) -> int:
-    from .flight import fidelity
+def cmd_scenario(args: argparse.Namespace) -> int:
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="jsbsim-mxs-scenario-"))
+    print(run_scenario(args.name, out))
+    return 0
 
+
+def cmd_validate(args: argparse.Namespace) -> int:
     if not 1 <= args.states <= MAX_STATES:
         raise UsageError(f"--states must be in 1..{MAX_STATES:,}, got {args.states}")
     report = fidelity.report(load_fits(), n_states=args.states)
@@ -258,16 +282,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .evaluation import bench
-
     result = bench.run(seconds=_number("--seconds", args.seconds, 0.1, 600.0, " s"))
     print(json.dumps(result, indent=None if args.json else 2))
     return 0
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from .deploy.export import check_export_folder, export_run, parse_formats
-
     formats = parse_formats(args.format)  # checked before the (slow) model load
     out = check_export_folder(args.out)
     files = export_run(Path(args.run), out, formats, best=args.best)
@@ -281,8 +301,6 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_manoeuvres(args: argparse.Namespace) -> int:
-    from . import manoeuvres as api
-
     if args.json:
         out = []
         for spec in args.spec or api.registered_manoeuvres():
@@ -303,8 +321,6 @@ def cmd_manoeuvres(args: argparse.Namespace) -> int:
 
 
 def cmd_pretrained(args: argparse.Namespace) -> int:
-    from .deploy import pretrained
-
     if args.name is None:
         if args.out is not None:
             raise UsageError("--out needs a NAME to fly (jsbsim-mxs pretrained lists them)")
@@ -341,11 +357,20 @@ def build_parser() -> argparse.ArgumentParser:
         prog="jsbsim-mxs", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG,
         description="The FMS MXS2 wind-tunnel model as a JSBSim aircraft, a Gymnasium "
                     "environment for high-alpha manoeuvres and PPO training on it.")
-    from . import __version__
 
     p.add_argument("--version", action="version", version=f"jsbsim-mxs {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    _add_aircraft_commands(sub)
+    _add_flight_commands(sub)
+    _add_policy_commands(sub)
+    add_training_commands(sub)
+    add_sweep_command(sub)
+    add_results_command(sub, main)
+    return p
 
+
+def _add_aircraft_commands(sub: Any) -> None:
+    """generate, fit-lateral: the aircraft from its data."""
     g = sub.add_parser("generate", help="write the JSBSim aircraft and scenarios from the fits",
                        description="Turn the fits file into aircraft/mxs2/mxs2.xml, its "
                                    "initialisation file and the scenarios in scripts/.")
@@ -373,6 +398,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--json", action="store_true", help="print the report as JSON")
     f.set_defaults(func=cmd_fit_lateral)
 
+
+
+def _add_flight_commands(sub: Any) -> None:
+    """trim, replay, scenario, validate, bench: flying the JSBSim model without a policy."""
     t = sub.add_parser("trim", help="level-flight trim of the JSBSim model",
                        description="Find the alpha, elevator and throttle that hold level flight "
                                    "in the JSBSim model and show the published trim beside it.")
@@ -398,6 +427,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--pitch", type=float, help="start pitch, deg (default: alpha, level)")
     r.set_defaults(func=cmd_replay)
 
+    s = sub.add_parser("scenario", help="fly a stock JSBSim scenario, its CSV into a folder",
+                       description="Fly one of the generated JSBSim scenarios (scripts/*.xml) "
+                                   "as the stock jsbsim program flies it at 400 Hz and write "
+                                   "its CSV into --out (made if missing; default a new "
+                                   "temporary folder). Prints the CSV's path.")
+    s.add_argument("name", help="scenario: " + ", ".join(scenario_names()))
+    s.add_argument("--out", help="folder for the CSV (default: a new temporary folder)")
+    s.set_defaults(func=cmd_scenario)
+
     v = sub.add_parser("validate", help="compare JSBSim with the reference equations",
                        description="Forces and moment at random states over the whole alpha "
                                    "range, and three 2 s manoeuvres flown by both.")
@@ -414,6 +452,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="time per measurement, 0.1..600 (3)")
     b.set_defaults(func=cmd_bench)
 
+
+
+def _add_policy_commands(sub: Any) -> None:
+    """export, manoeuvres, pretrained: a trained controller out, the manoeuvres' parameters,
+    the shipped controllers."""
     x = sub.add_parser("export", help="export a run's controller: ONNX, numpy, C",
                        description="Write the trained run's deterministic actor as policy.onnx, "
                                    "policy.npz and C99 (mxs_policy.h/.c, with the on-board "
@@ -452,14 +495,6 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("--json", action="store_true", help="print JSON")
     pt.set_defaults(func=cmd_pretrained)
 
-    from .train_cli import add_training_commands
-
-    add_training_commands(sub)
-    from .tune.sweep_cli import add_sweep_command
-
-    add_sweep_command(sub)
-    return p
-
 
 def _empty_values(parser: argparse.ArgumentParser, args: argparse.Namespace) -> str | None:
     """The first option given an empty string: `--out ''` would otherwise mean the default (or
@@ -483,23 +518,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     # The command line as typed, for the run folder's record.
     args.argv = ["jsbsim-mxs", *argv] if argv is not None else list(sys.argv)
-    from .deploy.export import ExportError
-    from .deploy.pretrained import PretrainedError
-    from .files import OutputError
-    from .flight.replay import ReplayError
-    from .flight.sim import SimulationError
-    from .flight.trajectory import TrajectoryError
-    from .flight.trim import TrimError
-    from .manoeuvres import ManoeuvreError
-    from .policy import PolicyError
-    from .training.config import ConfigError
-    from .training.runs import RunError
-    from .tune.sweep import SweepError
 
     expected: tuple[type[BaseException], ...] = (
         FitsError, ReplayError, SimulationError, TrajectoryError, TrimError, UsageError,
         ConfigError, RunError, OutputError, ExportError, PolicyError, ManoeuvreError,
-        SweepError, PretrainedError)
+        SweepError, PretrainedError, ScenarioError)
     try:
         return int(args.func(args) or 0)
     except expected as exc:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 AIRCRAFT = "mxs2"
@@ -12,15 +11,17 @@ def jsbsim_root() -> Path:
     """The JSBSim root directory holding `aircraft/mxs2/mxs2.xml`.
 
     In a source checkout (editable install or PYTHONPATH) this is the repository root, so the
-    stock `jsbsim` command and the package load the same file. An installed copy ships the folder
-    as the data package `jsbsim_mxs.aircraft`, whose parent then serves as the root.
+    stock `jsbsim` command and the package load the same file. An installed copy ships
+    `aircraft/` and `scripts/` as package data inside the package (pyproject.toml), so the
+    package folder itself is then the root.
     """
-    checkout = Path(__file__).resolve().parent.parent
+    package = Path(__file__).resolve().parent
+    checkout = package.parent
     if (checkout / "aircraft" / AIRCRAFT / f"{AIRCRAFT}.xml").is_file() or (
         checkout / "pyproject.toml"
     ).is_file():
         return checkout
-    return Path(str(resources.files("jsbsim_mxs.aircraft"))).parent
+    return package
 
 
 def aircraft_dir(name: str = AIRCRAFT) -> Path:

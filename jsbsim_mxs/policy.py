@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import io
 import json
 import os
 import shutil
@@ -30,6 +31,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .files import InputError, read_input, read_input_text
 
 BACKENDS = ("numpy", "onnxruntime", "c")
 #: The shipped controllers (package data; jsbsim_mxs.deploy.pretrained makes and flies them).
@@ -57,8 +60,6 @@ def _read_spec(folder: Path) -> dict[str, Any]:
     path = folder / "policy.json"
     if not folder.is_dir():
         raise PolicyError(f"{folder}: no such folder")
-    from .files import InputError, read_input_text
-
     if not path.exists():
         raise PolicyError(f"{path}: missing (export the run with `jsbsim-mxs export`)")
     try:
@@ -84,8 +85,6 @@ def _file(folder: Path, spec: dict[str, Any], name: str) -> bytes:
     if name not in spec["files"]:
         raise PolicyError(f"{folder / 'policy.json'}: lists no {name} (re-export with that "
                           "--format)")
-    from .files import InputError, read_input
-
     if not path.exists():
         raise PolicyError(f"{path}: missing")
     try:
@@ -146,8 +145,6 @@ class NumpyPolicy(Policy):
         path = folder / "policy.npz"
         raw = _file(folder, spec, "policy.npz")
         try:
-            import io
-
             with np.load(io.BytesIO(raw), allow_pickle=False) as z:
                 arrays = {k: z[k] for k in z.files}
             n = sum(1 for k in arrays if k.startswith("w"))
@@ -203,6 +200,7 @@ class OnnxPolicy(Policy):
         super().__init__(folder, spec)
         raw = _file(folder, spec, "policy.onnx")
         try:
+            # optional
             import onnxruntime as ort
         except ImportError:
             raise PolicyError("the onnxruntime backend needs onnxruntime: pip install "

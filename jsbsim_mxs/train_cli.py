@@ -10,6 +10,16 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from . import manoeuvres as api
+from .envs.options import OPTIONS
+from .evaluation import robustness
+from .evaluation.evaluate import evaluate_run, link_run, redraw
+from .training import runs
+from .training.config import PRESETS, describe_changes, load_config, load_preset, load_waypoints
+from .training.kernels import apply_for_run
+from .training.train import resume_run, train
+from .usage import UsageError
+
 # --option -> dotted config key, for the common settings; --set KEY=VALUE reaches any other.
 OVERRIDES = {
     "steps": "train.timesteps", "seed": "train.seed", "n_envs": "train.n_envs",
@@ -22,8 +32,6 @@ OVERRIDES = {
 
 
 def _usage(message: str) -> Exception:
-    from .cli import UsageError
-
     return UsageError(message)
 
 
@@ -54,9 +62,6 @@ def _parse_set(items: list[str]) -> dict[str, Any]:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from .training.config import describe_changes, load_config, load_preset, load_waypoints
-    from .training.train import resume_run, train
-
     if args.resume:
         fixed = [opt for opt in (*OVERRIDES, "out", "waypoints")
                  if opt != "steps" and getattr(args, opt) is not None] + (
@@ -95,8 +100,6 @@ def _say_finished(run: Path, as_json: bool = False) -> None:
     names = [n for n in ("model.zip", "best_model.zip", "config.toml", "metadata.json")
              if (run / n).is_file()] + (["eval/"] if (run / "eval").is_dir() else [])
     if as_json:
-        from .training import runs
-
         meta = runs.read_metadata(run)
         print(json.dumps({"run": str(run), "files": names, "status": meta.get("status"),
                           "timesteps_done": meta.get("timesteps_done"), "best": meta.get("best")}))
@@ -105,17 +108,12 @@ def _say_finished(run: Path, as_json: bool = False) -> None:
 
 
 def _evaluate_after(run: Path, args: argparse.Namespace) -> None:
-    from .evaluation.evaluate import evaluate_run
-    from .training import runs
-
     episodes = int(runs.load_config(run).train["eval_episodes"])
     if not args.no_eval and episodes > 0:
         evaluate_run(run, episodes=episodes)
 
 
 def cmd_status(args: argparse.Namespace) -> int:
-    from .training import runs
-
     run = Path(args.run)
     runs.require_run(run)
     meta = runs.read_metadata(run)
@@ -140,9 +138,6 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from .evaluation.evaluate import evaluate_run
-    from .training.kernels import apply_for_run
-
     apply_for_run(Path(args.run))  # the kernels it trained on, before torch computes
 
     _check_seeds(args.seed, args.episodes)
@@ -171,16 +166,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from .evaluation.evaluate import redraw
-
     for path in redraw(Path(args.run)):
         print(path)
     return 0
 
 
 def cmd_link(args: argparse.Namespace) -> int:
-    from .evaluation.evaluate import link_run
-
     names = [s.strip() for s in args.sequence.split(",")]
     if not any(names):
         raise _usage("--sequence needs at least one manoeuvre, e.g. descent,hover")
@@ -193,8 +184,6 @@ def cmd_link(args: argparse.Namespace) -> int:
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
-    from .evaluation import robustness
-
     def fail(message: str) -> int:
         print(f"jsbsim-mxs robustness: error: {message}", file=sys.stderr)
         return 2
@@ -228,19 +217,26 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 def _env_help(key: str) -> str:
     """The --help line of an env key: its doc and unit, from the option or manoeuvre parameter
     that declares it."""
-    from . import manoeuvres as api
-    from .envs.options import OPTIONS
-
     for o in OPTIONS:
         if o.name == key:
             return f"env.{key}: {o.doc} ({o.unit})"
-    for name in api.registered_manoeuvres():
-        params = api.manoeuvre_params(api.manoeuvre_class(name))
-        if key in params:
-            users = [m for m in api.registered_manoeuvres()
-                     if key in api.manoeuvre_params(api.manoeuvre_class(m))]
-            return f"env.{key}: {params[key].doc}, {params[key].what} ({', '.join(users)})"
+    taking = {name: params[key] for name, params in _loadable_params().items() if key in params}
+    if taking:
+        first = next(iter(taking.values()))
+        return f"env.{key}: {first.doc}, {first.what} ({', '.join(taking)})"
     return f"env.{key}"
+
+
+def _loadable_params() -> dict[str, dict[str, Any]]:
+    """The registered manoeuvres' parameters, by name; a registration whose class does not
+    load (a user's lazy entry gone wrong) is left out, so --help never fails for it."""
+    out = {}
+    for name in api.registered_manoeuvres():
+        try:
+            out[name] = api.manoeuvre_params(api.manoeuvre_class(name))
+        except api.ManoeuvreError:
+            continue
+    return out
 
 
 def add_training_commands(sub: Any) -> None:
@@ -252,7 +248,6 @@ def add_training_commands(sub: Any) -> None:
                     "with evaluations during training, and an evaluation. The total is rounded "
                     "up to whole PPO rollouts. Ctrl-C saves a checkpoint; --resume continues.")
     src = t.add_mutually_exclusive_group()
-    from .training.config import PRESETS
 
     src.add_argument("--preset", choices=PRESETS, metavar="PRESET",
                      help="A descent, B descent+waypoints, C hover, D turnaround, E climb "

@@ -7,7 +7,7 @@
   elevator airspeed mode: published
   Do not edit: change the fits file and regenerate.
 -->
-  <description>Aileron roll: full right aileron (+30 deg) from 1 s for 1.07 s, one roll to the right, then centred. Run from the repository root with: jsbsim --root=. --script=scripts/mxs2_aileron_roll.xml --simulation-rate=400 (writes mxs2_aileron_roll.csv). Elevator is positive trailing edge up (nose up). Aileron positive rolls right wing down; rudder positive yaws nose left.</description>
+  <description>Aileron roll: full right aileron (+30 deg) from 1 s for 1.07 s, one roll to the right, then centred. Run with: jsbsim-mxs scenario mxs2_aileron_roll --out DIR; or from the repository root: jsbsim --root=. --script=scripts/mxs2_aileron_roll.xml --simulation-rate=400 --outputpath=DIR (an existing folder; writes DIR/mxs2_aileron_roll.csv). Elevator is positive trailing edge up (nose up). Aileron positive rolls right wing down; rudder positive yaws nose left.</description>
   <use aircraft="mxs2" initialize="published_15ms"/>
   <run start="0" end="5" dt="0.0025">
     <property value="5">simulation/integrator/rate/rotational</property>

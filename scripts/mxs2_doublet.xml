@@ -7,7 +7,7 @@
   elevator airspeed mode: published
   Do not edit: change the fits file and regenerate.
 -->
-  <description>Elevator doublet: +5 deg then -5 deg about trim for 0.5 s each. Run from the repository root with: jsbsim --root=. --script=scripts/mxs2_doublet.xml --simulation-rate=400 (writes mxs2_doublet.csv). Elevator is positive trailing edge up (nose up).</description>
+  <description>Elevator doublet: +5 deg then -5 deg about trim for 0.5 s each. Run with: jsbsim-mxs scenario mxs2_doublet --out DIR; or from the repository root: jsbsim --root=. --script=scripts/mxs2_doublet.xml --simulation-rate=400 --outputpath=DIR (an existing folder; writes DIR/mxs2_doublet.csv). Elevator is positive trailing edge up (nose up).</description>
   <use aircraft="mxs2" initialize="published_15ms"/>
   <run start="0" end="6" dt="0.0025">
     <property value="5">simulation/integrator/rate/rotational</property>

@@ -7,7 +7,7 @@
   elevator airspeed mode: published
   Do not edit: change the fits file and regenerate.
 -->
-  <description>Level flight from the published 15 m/s start at 30 m, trim controls held, in light MIL-spec (Dryden) turbulence, with a 2 m/s updraft 1-cosine gust from 2 s (0.5 s rise, hold and fall). Run from the repository root with: jsbsim --root=. --script=scripts/mxs2_gust_turbulence.xml --simulation-rate=400 (writes mxs2_gust_turbulence.csv).</description>
+  <description>Level flight from the published 15 m/s start at 30 m, trim controls held, in light MIL-spec (Dryden) turbulence, with a 2 m/s updraft 1-cosine gust from 2 s (0.5 s rise, hold and fall). Run with: jsbsim-mxs scenario mxs2_gust_turbulence --out DIR; or from the repository root: jsbsim --root=. --script=scripts/mxs2_gust_turbulence.xml --simulation-rate=400 --outputpath=DIR (an existing folder; writes DIR/mxs2_gust_turbulence.csv).</description>
   <use aircraft="mxs2" initialize="published_15ms_30m"/>
   <run start="0" end="8" dt="0.0025">
     <property value="5">simulation/integrator/rate/rotational</property>

@@ -7,7 +7,7 @@
   elevator airspeed mode: published
   Do not edit: change the fits file and regenerate.
 -->
-  <description>Level flight from the published 15 m/s start, trim controls held. Run from the repository root with: jsbsim --root=. --script=scripts/mxs2_level.xml --simulation-rate=400 (writes mxs2_level.csv). Elevator is positive trailing edge up (nose up).</description>
+  <description>Level flight from the published 15 m/s start, trim controls held. Run with: jsbsim-mxs scenario mxs2_level --out DIR; or from the repository root: jsbsim --root=. --script=scripts/mxs2_level.xml --simulation-rate=400 --outputpath=DIR (an existing folder; writes DIR/mxs2_level.csv). Elevator is positive trailing edge up (nose up).</description>
   <use aircraft="mxs2" initialize="published_15ms"/>
   <run start="0" end="10" dt="0.0025">
     <property value="5">simulation/integrator/rate/rotational</property>

@@ -7,7 +7,7 @@
   elevator airspeed mode: published
   Do not edit: change the fits file and regenerate.
 -->
-  <description>Rudder doublet: +10 deg then -10 deg for 0.5 s each from 1 s, then centred: the Dutch roll. Run from the repository root with: jsbsim --root=. --script=scripts/mxs2_rudder_doublet.xml --simulation-rate=400 (writes mxs2_rudder_doublet.csv). Elevator is positive trailing edge up (nose up). Aileron positive rolls right wing down; rudder positive yaws nose left.</description>
+  <description>Rudder doublet: +10 deg then -10 deg for 0.5 s each from 1 s, then centred: the Dutch roll. Run with: jsbsim-mxs scenario mxs2_rudder_doublet --out DIR; or from the repository root: jsbsim --root=. --script=scripts/mxs2_rudder_doublet.xml --simulation-rate=400 --outputpath=DIR (an existing folder; writes DIR/mxs2_rudder_doublet.csv). Elevator is positive trailing edge up (nose up). Aileron positive rolls right wing down; rudder positive yaws nose left.</description>
   <use aircraft="mxs2" initialize="published_15ms"/>
   <run start="0" end="6" dt="0.0025">
     <property value="5">simulation/integrator/rate/rotational</property>

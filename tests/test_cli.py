@@ -169,3 +169,43 @@ def test_stock_jsbsim_runs_the_gust_and_turbulence_scenario(tmp_path: Path) -> N
     # the 2 m/s updraft (negative down): at full strength over 2.5..3.0 s, over the turbulence
     gust = down[(t >= 2.5) & (t <= 3.0)].mean() - down[t < 2.0].mean()
     assert -3.0 < gust < -1.0
+
+
+def test_scenario_writes_its_csv_into_the_named_folder_only(
+        tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "made" / "here"
+    assert main(["scenario", "mxs2_pullup", "--out", str(out)]) == 0
+    csv_path = Path(capsys.readouterr().out.strip().splitlines()[-1])
+    assert csv_path == out / "mxs2_pullup.csv" and csv_path.is_file()
+    assert [p.name for p in tmp_path.iterdir()] == ["made"]  # nothing in the working folder
+    assert not list(REPO.glob("*.csv"))  # nor in the repository root
+    rows = list(csv.reader(csv_path.open()))
+    assert float(rows[-1][0]) == pytest.approx(3.0, abs=0.011)  # the pull-up's 3 s
+    exe = shutil.which("jsbsim") or str(Path(sys.executable).parent / "jsbsim")
+    stock = tmp_path / "stock"
+    stock.mkdir()  # the console writes nothing into a folder that does not exist
+    subprocess.run([exe, f"--root={jsbsim_root()}", f"--script={REPO}/scripts/mxs2_pullup.xml",
+                    "--simulation-rate=400", f"--outputpath={stock}"], check=True,
+                   capture_output=True, timeout=120)
+    assert (stock / "mxs2_pullup.csv").read_bytes() == csv_path.read_bytes()  # the same flight
+    assert main(["scenario", "mxs2_nope", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "mxs2_level" in err and "Traceback" not in err
+    assert main(["scenario", "mxs2_pullup", "--out", str(csv_path)]) == 2
+    assert "is not a folder" in capsys.readouterr().err
+
+
+def test_a_broken_lazy_manoeuvre_does_not_break_the_command_line(
+        capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch) -> None:
+    # --help lines name the manoeuvres that take each env key; a registration whose class does
+    # not load must not make every later command fail while the parser is built.
+    from jsbsim_mxs import manoeuvres
+
+    monkeypatch.setattr(manoeuvres, "_REGISTRY", dict(manoeuvres._REGISTRY))
+    manoeuvres.register_manoeuvre("broken_lazy", "no_such_module_here:Nothing")
+    assert main(["manoeuvres", "descent"]) == 0
+    assert "x_lim" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--help"])
+    assert exc.value.code == 0 and "env.x_lim" in capsys.readouterr().out

@@ -129,6 +129,9 @@ def test_preset_spot_values():
 def test_preset_file_writes_out_every_ppo_key_under_a_comment_header(name):
     text = preset_path(name).read_text(encoding="utf-8")
     assert text.startswith(f"# Run {name.split('-')[0]} ")
+    if re.search(r'^base = "', text, flags=re.M):  # its base spells them out; it holds changes
+        assert list(load_preset(name).ppo)[:len(SB3_PPO_DEFAULTS)] == list(SB3_PPO_DEFAULTS)
+        return
     keys = re.findall(r"^(\w+) =", text.split("[ppo]")[1].split("[")[0], flags=re.M)
     # Every preset spells out the ten published keys; a recipe may add SB3 keywords after them.
     extra = 0 if name in PUBLISHED_PRESETS else len(keys) - len(SB3_PPO_DEFAULTS)

@@ -172,6 +172,7 @@ def test_every_form_gives_sb3_actions_on_10000_observations(
         actions = policies[preset][backend].act(obs)
         assert actions.shape == (10_000, 2) and actions.dtype == np.float32
         err = float(np.abs(actions - reference).max())
+        print(f"{preset} {backend}: largest |action - SB3| {err:.1e}")  # docs/EXPORT.md
         assert err <= 1e-5, f"{backend}: {err:.2e}"
         single = policies[preset][backend].predict(obs[123], deterministic=True)[0]
         assert single.shape == (2,) and np.abs(single - reference[123]).max() <= 1e-5
@@ -190,8 +191,11 @@ def test_every_form_flies_the_same_episode(preset: str, runs: dict[str, Path],
             cols, summary = fly_episode(policies[preset][backend], env, seed=0, options=options)
             assert summary["end_reason"] == ref_summary["end_reason"], backend
             assert summary["steps"] == ref_summary["steps"] > 1, backend
-            for key, values in ref.items():
-                err = np.abs(np.asarray(cols[key]) - np.asarray(values)).max()
+            errs = {key: float(np.abs(np.asarray(cols[key]) - np.asarray(values)).max())
+                    for key, values in ref.items()}
+            print(f"{preset} {backend} {manoeuvre}: largest trajectory difference "
+                  f"{max(errs.values()):.1e}")  # docs/EXPORT.md
+            for key, err in errs.items():
                 assert err <= 1e-4, f"{backend} {manoeuvre} {key}: {err:.2e}"
 
 

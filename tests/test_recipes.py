@@ -1,9 +1,9 @@
 """Recipes: the presets that learn in most seeds keep the published rewards and at most twice the
-published budget, and tools/recipe_table.py judges every run in the published conditions."""
+published budget, and `jsbsim-mxs results recipe-table` judges every run in the published
+conditions."""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
@@ -14,13 +14,9 @@ from jsbsim_mxs.training import runs
 from jsbsim_mxs.training.config import MANOEUVRE_KEYS, RECIPES, load_preset
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def _tool(name: str = "recipe_table"):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
-    return tool
+TABLE = ["results", "recipe-table"]
+SCAN = ["results", "scan-checkpoints"]
+HISTORY = ["results", "eval-history"]
 
 
 @pytest.mark.parametrize(("published", "recipe"), sorted(RECIPES.items()))
@@ -100,11 +96,11 @@ def test_the_table_flies_every_run_in_the_published_conditions(
         two_runs: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     nominal, randomised = two_runs
     results = tmp_path / "RESULTS.md"
-    results.write_text("# R\n<!-- recipe:E begin (tools/recipe_table.py) -->\nold\n"
+    results.write_text("# R\n<!-- recipe:E begin (jsbsim-mxs results recipe-table) -->\nold\n"
                        "<!-- recipe:E end -->\ntail\n")
     before = {p: p.stat().st_mtime_ns for p in randomised.rglob("*") if p.is_file()}
     capsys.readouterr()
-    assert _tool().main(["--name", "E", "--published", str(nominal), "--recipe",
+    assert main([*TABLE, "--name", "E", "--published", str(nominal), "--recipe",
                          str(randomised), "--figures", str(tmp_path / "fig"), "--results",
                          str(results)]) == 0
     md = capsys.readouterr().out
@@ -133,13 +129,13 @@ def test_the_table_flies_every_run_in_the_published_conditions(
     text = results.read_text()
     assert "old" not in text and text.endswith("tail\n") and rows["recipe"] in text
     # Without published runs, --preset names the conditions: the same recipe rows.
-    assert _tool().main(["--name", "E", "--preset", "E", "--recipe", str(randomised),
+    assert main([*TABLE, "--name", "E", "--preset", "E", "--recipe", str(randomised),
                          "--figures", str(tmp_path / "fig2")]) == 0
     alone = {line.split(" | ")[1]: line for line in capsys.readouterr().out.splitlines()
              if line.startswith("| climb")}
     assert alone == {k: v for k, v in rows.items() if k != "published"}
     # A candidate that is not a recipe is named as such: the same rows under its label.
-    assert _tool().main(["--name", "E", "--preset", "E", "--recipe", str(randomised),
+    assert main([*TABLE, "--name", "E", "--preset", "E", "--recipe", str(randomised),
                          "--label", "tried", "--figures", str(tmp_path / "fig3")]) == 0
     out = capsys.readouterr().out
     tried = {line.split(" | ")[1]: line for line in out.splitlines() if line.startswith("| climb")}
@@ -154,11 +150,11 @@ def test_bad_input_is_one_line_and_changes_nothing(case: str, two_runs: tuple[Pa
                                                    capsys: pytest.CaptureFixture) -> None:
     nominal, randomised = two_runs
     results = tmp_path / "RESULTS.md"
-    results.write_text("# R\n<!-- recipe:E begin (tools/recipe_table.py) -->\nold\n")
+    results.write_text("# R\n<!-- recipe:E begin (jsbsim-mxs results recipe-table) -->\nold\n")
     recipe = str(tmp_path / "nowhere") if case == "not a run" else str(randomised)
     needle = "nowhere" if case == "not a run" else "recipe:E end"
     with pytest.raises(SystemExit) as info:
-        _tool().main(["--name", "E", "--published", str(nominal), "--recipe", recipe,
+        main([*TABLE, "--name", "E", "--published", str(nominal), "--recipe", recipe,
                       "--figures", str(tmp_path / "fig"), "--results", str(results)])
     assert info.value.code == 2
     err = capsys.readouterr().err
@@ -254,13 +250,12 @@ def test_export_best_exports_the_best_model(two_runs: tuple[Path, Path], tmp_pat
 
 def test_scan_checkpoints_flies_every_checkpoint_as_evaluate_does(
         tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    tool = _tool("scan_checkpoints")
     run = tmp_path / "E"
     assert main(["train", "--preset", "E", "--seed", "2", "--out", str(run), "--no-progress",
                  "--steps", "4096", "--checkpoint-every", "2048", "--no-eval"]) == 0
     capsys.readouterr()
     out_csv = tmp_path / "scan.csv"
-    assert tool.main([str(run), "--csv", str(out_csv)]) == 0
+    assert main([*SCAN, str(run), "--csv", str(out_csv)]) == 0
     lines = capsys.readouterr().out.splitlines()
     steps = [s for s, _ in runs.list_checkpoints(run)]
     extra = ["best_model"] if (run / runs.BEST_MODEL).is_file() else []
@@ -272,13 +267,12 @@ def test_scan_checkpoints_flies_every_checkpoint_as_evaluate_does(
         final = next(r for r in csv.DictReader(fh) if r["model"] == "model")
     assert float(final["terminal_reward"]) == _terminal(run)
     with pytest.raises(SystemExit) as exc:
-        tool.main([str(run), "--csv", str(out_csv)])  # an existing CSV is not overwritten
+        main([*SCAN, str(run), "--csv", str(out_csv)])  # an existing CSV is not overwritten
     assert exc.value.code == 2 and "already exists" in capsys.readouterr().err
 
 
 def test_eval_history_counts_each_manoeuvre_and_both_at_once(
         tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
-    tool = _tool("eval_history")
     run = tmp_path / "F-x-s0"
     run.mkdir()
     head = ("session,timesteps,manoeuvre,episodes,success_rate,terminal_reward_mean,"
@@ -290,10 +284,10 @@ def test_eval_history_counts_each_manoeuvre_and_both_at_once(
             (2, 300, "hover", 1.0, 60.0), (2, 300, "descent", 1.0, 7.5)]
     (run / "evaluations.csv").write_text(head + "".join(
         f"{s},{t},{m},1,{r},{v},0,{v},100,x=1,0\n" for s, t, m, r, v in rows))
-    assert tool.main([str(run)]) == 0
+    assert main([*HISTORY, str(run)]) == 0
     got = [line.split(" | ") for line in capsys.readouterr().out.splitlines()[2:]]
     assert [g[1:8] for g in got] == [
         ["descent", "3", "2", "100", "300", "9.0", "1"],
         ["hover", "3", "2", "200", "300", "80.0", "1"]]
-    assert tool.main([str(tmp_path / "none")]) == 2
+    assert main([*HISTORY, str(tmp_path / "none")]) == 2
     assert "no evaluations.csv" in capsys.readouterr().err

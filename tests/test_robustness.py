@@ -28,6 +28,7 @@ name = "turbulence and gust"
 wind = { turbulence = { severity = "moderate" }, gust = { down = -2.0, start = 0.5 } }
 """
 EPISODES, SEED = 3, 5
+TABLE = ["results", "robustness-table"]  # jsbsim-mxs results robustness-table
 
 
 @pytest.fixture(scope="module")
@@ -217,20 +218,14 @@ def test_bad_request_is_a_one_line_error(case: str, run: Path, tmp_path: Path,
 def test_same_seed_same_outputs_and_the_comparison_table(
         run: Path, ladder: Path, flown: tuple[dict, str], tmp_path: Path,
         capsys: pytest.CaptureFixture) -> None:
-    import importlib.util
-
-    path = Path(__file__).resolve().parent.parent / "tools" / "robustness_table.py"
-    spec = importlib.util.spec_from_file_location("robustness_table", path)
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
     other = tmp_path / "copy" / "G"  # the same folder name: the name is in the outputs
     shutil.copytree(run, other, ignore=shutil.ignore_patterns("robustness", "tb"))
     kept = (run / "robustness" / "robustness.json").stat().st_mtime_ns
     results = tmp_path / "RESULTS.md"
-    results.write_text("# R\n<!-- robustness:t begin (tools/robustness_table.py) -->\nold\n"
-                       "<!-- robustness:t end -->\ntail\n")
+    results.write_text("# R\n<!-- robustness:t begin (jsbsim-mxs results robustness-table) -->"
+                       "\nold\n<!-- robustness:t end -->\ntail\n")
     capsys.readouterr()
-    assert tool.main(["--name", "t", "--group", "nominal", str(run), "--group", "other",
+    assert main([*TABLE, "--name", "t", "--group", "nominal", str(run), "--group", "other",
                       str(other), "--episodes", str(EPISODES), "--seed", str(SEED), "--levels",
                       str(ladder), "--figures", str(tmp_path / "fig"),
                       "--results", str(results)]) == 0
@@ -253,7 +248,7 @@ def test_same_seed_same_outputs_and_the_comparison_table(
     # --best reads (or flies) robustness_best/, from best_model.zip; robustness/ is left alone.
     shutil.copyfile(other / "model.zip", other / "best_model.zip")
     kept = {p.name: p.read_bytes() for p in (other / "robustness").iterdir()}
-    assert tool.main(["--name", "b", "--group", "other", str(other), "--episodes",
+    assert main([*TABLE, "--name", "b", "--group", "other", str(other), "--episodes",
                       str(EPISODES), "--seed", str(SEED), "--levels", str(ladder), "--best",
                       "--figures", str(tmp_path / "fig")]) == 0
     best_md = capsys.readouterr().out

@@ -1,4 +1,5 @@
-"""A short soak of the environment (tools/soak.py) in a subprocess: no exceptions, all finite."""
+"""A short soak of the env (`python -m jsbsim_mxs.envs.soak`) in a subprocess: no exceptions,
+all finite."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ def test_soak_20000_steps_is_clean():
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
     proc = subprocess.run(
-        [sys.executable, str(ROOT / "tools" / "soak.py"), "--steps", "20000", "--seed", "0"],
+        [sys.executable, "-m", "jsbsim_mxs.envs.soak", "--steps", "20000", "--seed", "0"],
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=300,
     )
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]

@@ -106,7 +106,7 @@ def test_turbulence_intensity_matches_milspec(model):
     samples of the vertical component, 30 of the along-wind one): sigma_w within 15% of
     MIL-F-8785C's 0.1 W20 and sigma_u within 35%. tools/measure_turbulence.py measures it with
     ten times the data (see docs/WIND.md)."""
-    from tools.measure_turbulence import measure
+    from jsbsim_mxs.flight.turbulence import measure
 
     (row,) = measure(seeds=8, seconds=60.0, warmup=20.0, models=(model,),
                      severities=("moderate",))

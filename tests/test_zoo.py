@@ -14,9 +14,11 @@ import pytest
 
 import jsbsim_mxs
 from jsbsim_mxs.training.config import (
+    ENV_IDS_FILE,
     PRESETS,
     PUBLISHED_PRESETS,
     RL_ZOO3_FILE,
+    env_ids_json,
     load_preset,
     preset_env_id,
     rl_zoo3_unsupported,
@@ -66,7 +68,7 @@ def test_an_id_honours_max_steps(env_id: str) -> None:
 def test_rl_zoo3_file_matches_the_presets() -> None:
     yaml = pytest.importorskip("yaml")
     assert RL_ZOO3_FILE.read_text(encoding="utf-8") == rl_zoo3_yaml(), (
-        "stale: run python tools/rl_zoo3_yaml.py")
+        "stale: run python tools/preset_files.py")
     table = yaml.safe_load(RL_ZOO3_FILE.read_text(encoding="utf-8"))
     expressible = [p for p in PRESETS if not rl_zoo3_unsupported(load_preset(p))]
     assert set(PUBLISHED_PRESETS) <= set(expressible)
@@ -100,3 +102,9 @@ def test_rl_zoo3_trains_and_evaluates_a_preset(tmp_path: Path) -> None:
     folder = tmp_path / "ppo" / "jsbsim_mxs-RunE-v0_1"
     assert (folder / "jsbsim_mxs-RunE-v0.zip").is_file()
     assert (folder / "evaluations.npz").is_file()  # the evaluation env ran
+
+
+def test_the_registered_ids_file_matches_the_presets() -> None:
+    # The package registers the preset ids from this file, without the training code.
+    assert ENV_IDS_FILE.read_text(encoding="utf-8") == env_ids_json(), (
+        "stale: run python tools/preset_files.py")

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .fits import Fits
-from .lateral import LateralModel, LateralParams
+from .lateral import RATE_KEYS, LateralModel, LateralParams
 from .model import ArrayLike, ReferenceModel
 
 #: State layout of `derivatives`: NED position, body velocity, Euler angles, body rates.
@@ -254,8 +254,6 @@ def lateral_modes(fits: Fits, airspeed: float = 15.0, lateral: LateralParams | N
 def rate_sensitivity(fits: Fits, factors: tuple[float, ...] = (0.5, 1.5),
                      airspeed: float = 15.0) -> dict[str, dict[float, ModeReport]]:
     """The modes with each rate derivative scaled by each factor in turn."""
-    from .lateral import RATE_KEYS
-
     base = LateralParams.from_fits(fits)
     return {key: {f: lateral_modes(fits, airspeed, base.with_values(
         **{key: f * getattr(base, key)})) for f in factors} for key in RATE_KEYS}

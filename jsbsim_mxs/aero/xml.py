@@ -832,6 +832,13 @@ def scenario_names(fits: Fits) -> list[str]:
     return [*SCENARIOS, *(LATERAL_SCENARIOS if fits.has_lateral else ())]
 
 
+def _run_note(name: str, rate: float) -> str:
+    """How to fly a scenario so that its CSV goes to a folder of the user's, not the root."""
+    return (f"Run with: jsbsim-mxs scenario {name} --out DIR; or from the repository root: "
+            f"jsbsim --root=. --script=scripts/{name}.xml --simulation-rate={rate:g} "
+            f"--outputpath=DIR (an existing folder; writes DIR/{name}.csv).")
+
+
 def script_xml(fits: Fits, name: str) -> bytes:
     """A runscript flown by the stock `jsbsim` command from the repository root."""
     lateral = name in LATERAL_SCENARIOS
@@ -840,8 +847,7 @@ def script_xml(fits: Fits, name: str) -> bytes:
     root = etree.Element("runscript", name=name)
     root.append(etree.Comment(_header(fits, desc)))
     rate = 1 / physics.JSBSIM_DT
-    _el(root, "description", f"{desc}. Run from the repository root with: jsbsim --root=. "
-        f"--script=scripts/{name}.xml --simulation-rate={rate:g} (writes {name}.csv). "
+    _el(root, "description", f"{desc}. {_run_note(name, rate)} "
         "Elevator is positive trailing edge up (nose up)."
         + (" Aileron positive rolls right wing down; rudder positive yaws nose left."
            if lateral else ""))
@@ -890,8 +896,7 @@ def wind_script_xml(fits: Fits) -> bytes:
     root = etree.Element("runscript", name=name)
     root.append(etree.Comment(_header(fits, desc)))
     rate = 1 / physics.JSBSIM_DT
-    _el(root, "description", f"{desc}. Run from the repository root with: jsbsim --root=. "
-        f"--script=scripts/{name}.xml --simulation-rate={rate:g} (writes {name}.csv).")
+    _el(root, "description", f"{desc}. {_run_note(name, rate)}")
     _el(root, "use", aircraft=fits.name, initialize="published_15ms_30m")
     run = _el(root, "run", start="0", end="8", dt=_num(physics.JSBSIM_DT))
     for prop, v in physics.INTEGRATORS.items():

@@ -17,6 +17,10 @@ per manoeuvre, `policy.actor`; SAC and TD3 actors), folds in the observation nor
 
 Everything is built and checked against the SB3 model before anything is written; the files go
 into a temporary folder beside `out` that is renamed at the end, so a failure leaves nothing.
+
+Length: one room, the export. The actor taken apart, its three forms, `policy.json` and the
+checks against SB3 share the `Actor` and the observation layout; the C code's fixed text lives
+in `templates/` (package data), only the network is generated here.
 """
 
 from __future__ import annotations
@@ -25,20 +29,32 @@ import base64
 import hashlib
 import io
 import json
+import logging
 import math
 import os
+import pickle
 import pickletools
 import shutil
 import tempfile
+import warnings
 import zipfile
 from dataclasses import dataclass
+from importlib.resources import files
 from pathlib import Path
+from string import Template
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
+from ..aero import physics
+from ..envs.env import MAX_ELEVATOR, MAX_RATE, REDUCED, MXSEnv
 from ..envs.options import DISTURBANCE_KEYS
 from ..files import OutputError, check_output_folder, make_folder
+from ..policy import load_policy
+from ..training.config import PRESETS, load_preset
+from ..training.normalize import VECNORMALIZE, read_member
+from ..training.train import RunError, _git_state, load_run_config
 
 FORMATS = ("onnx", "npz", "c")
 MODEL, BEST_MODEL = "model.zip", "best_model.zip"  # as jsbsim_mxs.training.runs names them
@@ -163,7 +179,7 @@ def _algorithm(path: Path) -> tuple[str, str]:
 
 def _dense_layers(seq: Any, where: str) -> tuple[list[Any], str | None]:
     """The Linear layers of an SB3 MLP (Linear, activation, ...) and its hidden activation."""
-    import torch
+    import torch  # heavy
 
     linears, acts = [], set()
     for m in seq:
@@ -184,9 +200,7 @@ def _dense_layers(seq: Any, where: str) -> tuple[list[Any], str | None]:
 def _load_vecnormalize(run: Path, n_obs: int, name: str = MODEL) -> Any:
     """The observation normalisation model `name` flies with: for model.zip vecnormalize.pkl
     beside it; for best_model.zip (or a checkpoint) the statistics saved inside the zip."""
-    import pickle
 
-    from ..training.normalize import VECNORMALIZE, read_member
 
     if name == MODEL:
         path = run / "vecnormalize.pkl"
@@ -221,7 +235,7 @@ def _load_vecnormalize(run: Path, n_obs: int, name: str = MODEL) -> Any:
 def load_actor(run: Path, name: str = MODEL) -> Actor:
     """Load the run's model `name` (model.zip, or best_model.zip) and take its deterministic
     actor apart; ExportError if it can't."""
-    import torch
+    import torch  # heavy
 
     path = run / name
     if not run.is_dir():
@@ -233,6 +247,7 @@ def load_actor(run: Path, name: str = MODEL) -> Actor:
         raise ExportError(f"{path}: no trained model ({hint})")
     algorithm, cls = _algorithm(path)
     heads = 1  # >1 only for PPO's output layer per manoeuvre
+    # heavy
     import stable_baselines3 as sb3
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
@@ -241,7 +256,6 @@ def load_actor(run: Path, name: str = MODEL) -> Actor:
     except Exception as exc:  # a zip that parses but does not load is corrupt, whatever broke
         raise ExportError(f"{path}: not a readable {algorithm} model ({type(exc).__name__})"
                           ) from None
-    import gymnasium as gym
 
     obs_space, act_space = model.observation_space, model.action_space
     if not (isinstance(obs_space, gym.spaces.Box) and len(obs_space.shape) == 1
@@ -263,7 +277,7 @@ def load_actor(run: Path, name: str = MODEL) -> Actor:
         hidden, activation = _dense_layers(extractor.policy_net, where)
         linears, output = [*hidden, policy.action_net], "clamp"
         if getattr(extractor, "actor_heads", False):
-            from ..training.critics import GatedActor
+            from ..training.critics import GatedActor  # heavy: torch
 
             heads = int(extractor.n_manoeuvres)
             body = GatedActor(extractor.policy_net, policy.action_net, heads)
@@ -303,7 +317,6 @@ def load_actor(run: Path, name: str = MODEL) -> Actor:
 # --- the observation's layout -----------------------------------------------------------------
 def observation_layout(env_kwargs: dict[str, Any]) -> list[dict[str, Any]]:
     """Name, unit, frame and meaning of each observation element for a run's env settings."""
-    from ..envs.env import REDUCED
 
     entries = [dict(zip(("name", "unit", "frame", "description"), e, strict=True))
                for e in STATE_ENTRIES]
@@ -395,9 +408,7 @@ def npz_arrays(actor: Actor, limits: dict[str, float]) -> dict[str, np.ndarray]:
 
 
 def _onnx_bytes(actor: Actor) -> bytes:
-    import logging
-    import warnings
-
+    # optional
     import onnx
     import torch
 
@@ -467,74 +478,39 @@ def _c_array(ctype: str, name: str, values: np.ndarray, comment: str, fmt: Any) 
     return f"/* {comment} */\nstatic const {ctype} {name}[{len(flat)}] = {{\n    {body}\n}};\n"
 
 
+def _template(name: str) -> Template:
+    """A C template shipped beside this module (jsbsim_mxs/deploy/templates/NAME.in)."""
+    return Template(files(__package__).joinpath("templates", f"{name}.in").read_text("utf-8"))
+
+
 def c_sources(actor: Actor, spec: dict[str, Any]) -> tuple[str, str]:
-    """(mxs_policy.h, mxs_policy.c) for the actor."""
+    """(mxs_policy.h, mxs_policy.c) for the actor: the templates with the network filled in."""
     sizes = actor.sizes
-    n_obs, n_act, heads = sizes[0], sizes[-1], actor.heads
     ctl = spec["controller"]
     obs_doc = "\n".join(f" *   [{e['index']}] {e['name']} ({e['unit']}, {e['frame']}): "
                         f"{e['description']}" for e in spec["observation"]["entries"])
-    header = f"""/* mxs_policy.h: the trained MXS2 controller, generated by `jsbsim-mxs export`.
- * Do not edit; re-export instead. Run: {spec['provenance']['run']}
- * Network {' -> '.join(map(str, sizes))}, {actor.activation} hidden layers ({actor.algorithm}){
-    f", an output layer per manoeuvre ({heads})" if heads > 1 else ""}.
- * C99, libm only, no allocation; every function is reentrant.
- *
- * Observation (float obs[MXS_POLICY_N_OBS]), in this order:
-{obs_doc}
- * Action (mxs_policy_act): [0] elevator rate (rad/s, positive = trailing edge up = nose up),
- * [1] throttle (0..1), each clamped to the action box.
- *
- * On board, every MXS_POLICY_CONTROL_DT seconds: fill obs, call mxs_controller_step, then
- * command c.elevator (rad, position) and c.throttle. Call mxs_controller_reset with the
- * elevator position at engagement first. The integrator runs in double so that it matches the
- * simulation it was trained in bit for bit.
- */
-#ifndef MXS_POLICY_H
-#define MXS_POLICY_H
+    header = _template("mxs_policy.h").substitute(
+        run=spec["provenance"]["run"], network=" -> ".join(map(str, sizes)),
+        activation=actor.activation, algorithm=actor.algorithm,
+        heads_note=(f", an output layer per manoeuvre ({actor.heads})" if actor.heads > 1
+                    else ""),
+        obs_doc=obs_doc, n_obs=sizes[0], n_act=sizes[-1],
+        control_dt=repr(ctl["control_period_s"]), max_rate=repr(ctl["rate_limit_rad_s"]),
+        max_elevator=repr(ctl["elevator_limit_rad"]),
+        reset_elevator=repr(ctl["reset_elevator_rad"]))
+    source = _template("mxs_policy.c").substitute(
+        max_width=max(max(w.shape) for w in actor.weights), arrays=_c_arrays(actor),
+        activate=("x[i] = tanhf(x[i]);" if actor.activation == "tanh"
+                  else "x[i] = x[i] > 0.0f ? x[i] : 0.0f;"),
+        network=_c_network(actor), last=("a", "b")[len(actor.weights) % 2],
+        squash=("        y = tanhf(y);\n        y = ACT_LOW[k] + 0.5f * (y + 1.0f) * "
+                "(ACT_HIGH[k] - ACT_LOW[k]);\n" if actor.output == "tanh" else ""))
+    return header, source
 
-#ifdef __cplusplus
-extern "C" {{
-#endif
 
-#define MXS_POLICY_N_OBS {n_obs}
-#define MXS_POLICY_N_ACT {n_act}
-#define MXS_POLICY_CONTROL_DT {ctl['control_period_s']!r}  /* s */
-#define MXS_POLICY_MAX_RATE {ctl['rate_limit_rad_s']!r}  /* rad/s (60 deg/s) */
-#define MXS_POLICY_MAX_ELEVATOR {ctl['elevator_limit_rad']!r}  /* rad (30 deg) */
-#define MXS_POLICY_RESET_ELEVATOR {ctl['reset_elevator_rad']!r}  /* rad, the run's start */
-
-typedef struct {{
-    double elevator;  /* rad: the elevator position to command */
-    double rate;      /* rad/s: the rate applied in the last step */
-    double throttle;  /* 0..1: the throttle to command */
-}} mxs_controller;
-
-/* The network alone: obs in, action clamped to the box out. */
-void mxs_policy_act(const float obs[MXS_POLICY_N_OBS], float action[MXS_POLICY_N_ACT]);
-
-/* Start from elevator position `elevator` (rad, held within the limit); rate and throttle 0. */
-void mxs_controller_reset(mxs_controller *c, double elevator);
-
-/* One control period: network, rate and throttle clamped, elevator += rate * dt, held. */
-void mxs_controller_step(mxs_controller *c, const float obs[MXS_POLICY_N_OBS]);
-
-#ifdef __cplusplus
-}}
-#endif
-
-#endif /* MXS_POLICY_H */
-"""
-    parts = [f"""/* mxs_policy.c: the trained MXS2 controller, generated by `jsbsim-mxs export`.
- * Do not edit; re-export instead. See mxs_policy.h and policy.json.
- */
-#include "mxs_policy.h"
-
-#include <math.h>
-
-#define MAX_WIDTH {max(max(w.shape) for w in actor.weights)}
-
-"""]
+def _c_arrays(actor: Actor) -> str:
+    """The weights, biases, action box and normalisation as static C arrays."""
+    parts = []
     for i, (w, b) in enumerate(zip(actor.weights, actor.biases, strict=True)):
         parts.append(_c_array("float", f"W{i}", w, f"layer {i}: {w.shape[0]} x {w.shape[1]}, "
                               f"row-major (W{i}[row * {w.shape[1]} + col])", _c_float))
@@ -547,41 +523,17 @@ void mxs_controller_step(mxs_controller *c, const float obs[MXS_POLICY_N_OBS]);
         parts.append(_c_array("double", "OBS_STD", actor.obs_std,
                               "observation normalisation: sqrt(var + epsilon)", _c_double))
         parts.append(f"#define OBS_CLIP {actor.obs_clip!r}\n")
-    act = ("x[i] = tanhf(x[i]);" if actor.activation == "tanh"
-           else "x[i] = x[i] > 0.0f ? x[i] : 0.0f;")
-    parts.append(f"""
-static void dense(const float *w, const float *b, const float *in, int n_in, int n_out,
-                  float *out)
-{{
-    for (int i = 0; i < n_out; ++i) {{
-        float s = b[i];
-        for (int j = 0; j < n_in; ++j)
-            s += w[i * n_in + j] * in[j];
-        out[i] = s;
-    }}
-}}
+    return "".join(parts)
 
-static void activate(float *x, int n)
-{{
-    for (int i = 0; i < n; ++i)
-        {act}
-}}
 
-static double clampd(double v, double lo, double hi)
-{{
-    return v < lo ? lo : (v > hi ? hi : v);
-}}
-
-void mxs_policy_act(const float obs[MXS_POLICY_N_OBS], float action[MXS_POLICY_N_ACT])
-{{
-    float a[MAX_WIDTH], b[MAX_WIDTH];
-    for (int i = 0; i < MXS_POLICY_N_OBS; ++i)
-""")
+def _c_network(actor: Actor) -> str:
+    """mxs_policy_act's body from the input loop's statement to the last layer, in buffers a/b."""
+    n_obs, heads = actor.sizes[0], actor.heads
     if actor.obs_mean is not None:
-        parts.append("        a[i] = (float)clampd(((double)obs[i] - OBS_MEAN[i]) / OBS_STD[i], "
-                     "-OBS_CLIP, OBS_CLIP);\n")
+        parts = ["        a[i] = (float)clampd(((double)obs[i] - OBS_MEAN[i]) / OBS_STD[i], "
+                 "-OBS_CLIP, OBS_CLIP);\n"]
     else:
-        parts.append("        a[i] = obs[i];\n")
+        parts = ["        a[i] = obs[i];\n"]
     if heads > 1:  # the one-hot is the network input's last `heads` elements
         parts.append(f"""    int demanded = 0;  /* the largest of the one-hot: its output layer */
     for (int i = 1; i < {heads}; ++i)
@@ -601,34 +553,7 @@ void mxs_policy_act(const float obs[MXS_POLICY_N_OBS], float action[MXS_POLICY_N
         parts.append(f"    dense(W{i}, B{i}, {src}, {w.shape[1]}, {w.shape[0]}, {dst});\n")
         if i < n_layers - 1:
             parts.append(f"    activate({dst}, {w.shape[0]});\n")
-    last = bufs[len(actor.weights) % 2]
-    squash = ("        y = tanhf(y);\n        y = ACT_LOW[k] + 0.5f * (y + 1.0f) * "
-              "(ACT_HIGH[k] - ACT_LOW[k]);\n" if actor.output == "tanh" else "")
-    parts.append(f"""    for (int k = 0; k < MXS_POLICY_N_ACT; ++k) {{
-        float y = {last}[k];
-{squash}        action[k] = y < ACT_LOW[k] ? ACT_LOW[k] : (y > ACT_HIGH[k] ? ACT_HIGH[k] : y);
-    }}
-}}
-
-void mxs_controller_reset(mxs_controller *c, double elevator)
-{{
-    c->elevator = clampd(elevator, -MXS_POLICY_MAX_ELEVATOR, MXS_POLICY_MAX_ELEVATOR);
-    c->rate = 0.0;
-    c->throttle = 0.0;
-}}
-
-void mxs_controller_step(mxs_controller *c, const float obs[MXS_POLICY_N_OBS])
-{{
-    float action[MXS_POLICY_N_ACT];
-    mxs_policy_act(obs, action);
-    /* As the environment does it, in double: clamp, integrate, hold. */
-    c->rate = clampd((double)action[0], -MXS_POLICY_MAX_RATE, MXS_POLICY_MAX_RATE);
-    c->throttle = clampd((double)action[1], 0.0, 1.0);
-    c->elevator = clampd(c->elevator + c->rate * MXS_POLICY_CONTROL_DT,
-                         -MXS_POLICY_MAX_ELEVATOR, MXS_POLICY_MAX_ELEVATOR);
-}}
-""")
-    return header, "".join(parts)
+    return "".join(parts)
 
 
 # --- policy.json ------------------------------------------------------------------------------
@@ -638,7 +563,6 @@ def _sha256(data: bytes) -> str:
 
 def _preset_of(cfg: Any) -> str | None:
     """The preset whose env, policy and PPO settings the run's config has (steps may differ)."""
-    from ..training.config import PRESETS, load_preset
 
     for name in PRESETS:
         p = load_preset(name)
@@ -663,9 +587,6 @@ def _read_metadata(run: Path) -> dict[str, Any]:
 def build_spec(run: Path, actor: Actor, cfg: Any, layout: list[dict[str, Any]],
                start: dict[str, float], meta: dict[str, Any], model: str = MODEL
                ) -> dict[str, Any]:
-    from ..aero import physics
-    from ..envs.env import MAX_ELEVATOR, MAX_RATE
-    from ..training.train import _git_state
 
     sizes = actor.sizes
     n_params = sum(w.size + b.size for w, b in zip(actor.weights, actor.biases, strict=True))
@@ -753,14 +674,13 @@ def build_spec(run: Path, actor: Actor, cfg: Any, layout: list[dict[str, Any]],
 # --- the whole export -------------------------------------------------------------------------
 def _check(out: Path, actor: Actor, obs: np.ndarray, formats: tuple[str, ...]) -> float:
     """Load what was written with the torch-free runtime; it must give SB3's actions."""
-    from ..policy import load_policy
 
     ref = actor.reference(obs)
     worst = 0.0
     backends = ["numpy"] if "npz" in formats else []
     if "onnx" in formats:
         try:
-            import onnxruntime  # noqa: F401
+            import onnxruntime  # noqa: F401 - optional
             backends.append("onnxruntime")
         except ImportError:
             pass
@@ -788,15 +708,13 @@ def export_run(run: Path, out: Path, formats: tuple[str, ...] = FORMATS, *,
     """Write the exported controller into `out` (new or empty); returns {file: sha256}. With
     `best` the run's best_model.zip (the best of its evaluations during training) is exported
     instead of model.zip."""
-    from ..envs.env import MXSEnv
-    from ..training.train import RunError, load_run_config
 
     run, out = Path(run), check_export_folder(out)
     if not run.is_dir():  # before the (slow) ONNX import
         raise ExportError(f"{run}: no such run folder")
     if "onnx" in formats:
         try:
-            import onnx  # noqa: F401
+            import onnx  # noqa: F401 - optional
             import onnxscript  # noqa: F401 - torch's default ONNX exporter needs it
         except ImportError as exc:
             raise ExportError(f"ONNX export needs {exc.name}: pip install 'jsbsim-mxs[export]' "

@@ -18,6 +18,10 @@ import numpy as np
 
 from ..envs.episodes import STATE_COLS, aggregate, fly_episode
 from ..files import check_output, write_atomic
+from ..flight import trajectory
+from ..plots.plots import plot_side_view, plot_traces
+from ..plots.plots3d import plot_flight_3d
+from ..policy import load_policy
 from ..training import runs
 from ..training.config import ConfigError, RunConfig
 from ..training.runs import RunError
@@ -129,8 +133,6 @@ def _marks(env: Any, traj: dict[str, Any], item: dict[str, Any]) -> tuple[str, d
 
 
 def _draw(cols: dict[str, Any], folder: Path, item: dict[str, Any], env: Any) -> list[str]:
-    from ..plots.plots import plot_side_view, plot_traces
-
     traj = {k: np.asarray(v) for k, v in cols.items()}
     title, marks = _marks(env, traj, item)
     plot_side_view(traj, folder / item["side"], title=title,
@@ -139,8 +141,6 @@ def _draw(cols: dict[str, Any], folder: Path, item: dict[str, Any], env: Any) ->
     plot_traces(traj, folder / item["traces"], title=title)
     drawn = [item["side"], item["traces"]]
     if "phi" in traj:  # a 6-DoF flight: the attitude in 3-D too
-        from ..plots.plots3d import plot_flight_3d
-
         name = item["side"].removesuffix("side.png") + "3d.png"
         plot_flight_3d(traj, folder / name, title=title)
         drawn.append(name)
@@ -154,8 +154,6 @@ def _check_seed(seed: int) -> None:
 
 def _load_exported(folder: Path, backend: str) -> Any:
     """An exported controller (jsbsim-mxs export) in place of the SB3 model: no torch."""
-    from ..policy import load_policy
-
     return load_policy(folder, backend)
 
 
@@ -169,8 +167,6 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
     With `policy` (an exported folder) that controller flies instead of the SB3 model, into
     eval_policy/, so the model's own eval/ stays beside it for comparison. With `best` the
     run's best_model.zip (the best of the evaluations during training) flies, into eval_best/."""
-    from ..flight import trajectory
-
     run = Path(run)
     if isinstance(episodes, bool) or not isinstance(episodes, int) or not (
             1 <= episodes <= MAX_EPISODES):
@@ -205,6 +201,7 @@ def evaluate_run(run: Path, *, episodes: int = 1, deterministic: bool = True,
                                   "airspeed_noise", "alpha_noise", "gamma_noise")},
                               "manoeuvres": {}}
     if not deterministic:  # sampled actions come from torch's generator: same seed, same run
+        # heavy
         import torch
 
         torch.manual_seed(seed)
@@ -240,8 +237,6 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0,
              best: bool = False) -> dict[str, Any]:
     """Fly the manoeuvres one after another, each from the state the last one ended in; with
     `best` the run's best_model.zip flies (a recipe's controller), into eval_best/."""
-    from ..flight import trajectory
-
     run = Path(run)
     if not sequence:
         raise RunError("--sequence needs at least one manoeuvre, e.g. descent,hover")
@@ -307,8 +302,6 @@ def _json_default(v: Any) -> Any:
 def redraw(run: Path) -> list[Path]:
     """Draw evaluate's and link's figures again from the CSVs in RUN/eval (same names, same
     titles); every destination is checked before anything is drawn."""
-    from ..flight import trajectory
-
     run = Path(run)
     runs.require_run(run)
     cfg = _config(run)

@@ -21,6 +21,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 
 _ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0)}
 
@@ -37,6 +38,7 @@ def _layer(linear: Any) -> tuple[np.ndarray, np.ndarray]:
 def _actor(policy: Any) -> tuple[list[Any], Any, bool, Any]:
     """(hidden modules, output layer, tanh-squashed, features extractor) of a PPO, SAC or TD3
     MlpPolicy's deterministic actor."""
+    # heavy
     from stable_baselines3.common.policies import ActorCriticPolicy
     from stable_baselines3.sac.policies import SACPolicy
     from stable_baselines3.td3.policies import TD3Policy
@@ -66,7 +68,7 @@ class DeterministicPolicy:
     independent."""
 
     def __init__(self, model: Any) -> None:
-        from gymnasium import spaces
+        # heavy
         from stable_baselines3.common.torch_layers import FlattenExtractor
         from torch import nn
 

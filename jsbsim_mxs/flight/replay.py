@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..files import InputError, input_lines
 from .sim import Simulator, Start
 
 #: Airspeed above which the model is not valid (m/s); `jsbsim_mxs.envs.env.MAX_AIRSPEED` too.
@@ -39,8 +40,6 @@ def iter_controls(path: str | Path, elevator_limit: float = math.radians(30.0)
                   ) -> Iterator[tuple[float, float]]:
     """(elevator rad, throttle) per data row of a CSV with `elevator` and `throttle` columns,
     each checked as it is read; other columns are ignored. Raises ReplayError naming the row."""
-    from ..files import InputError, input_lines
-
     file = Path(path)
     lines = input_lines(file)
     reader = csv.reader(lines)

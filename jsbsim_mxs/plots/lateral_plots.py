@@ -19,6 +19,7 @@ _LABELS = {"CY": "side force CY", "Cl": "rolling moment Cl", "Cn": "yawing momen
 
 
 def _save(fig, path: Path) -> Path:
+    # heavy
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -42,6 +43,7 @@ def _z(x: np.ndarray) -> np.ndarray:
 def plot_beta_sweeps(model: LateralModel, d: TunnelData, target: dict[str, np.ndarray],
                      keep: np.ndarray, airspeed: float, path: Path) -> Path:
     """One sideslip-session airspeed: coefficients against beta, rudder and aileron."""
+    # heavy
     from matplotlib.figure import Figure
 
     m0 = keep & d.lateral & (d.airspeed == airspeed)
@@ -102,6 +104,7 @@ def plot_beta_sweeps(model: LateralModel, d: TunnelData, target: dict[str, np.nd
 def plot_alpha_sweeps(model: LateralModel, d: TunnelData, target: dict[str, np.ndarray],
                       keep: np.ndarray, airspeed: float, path: Path) -> Path:
     """One pitch-session airspeed: the control increments against alpha (beta = 0)."""
+    # heavy
     from matplotlib.figure import Figure
 
     m0 = keep & ~d.lateral & (d.airspeed == airspeed)
@@ -149,6 +152,7 @@ def plot_full_range(model: LateralModel, d: TunnelData, target: dict[str, np.nda
                     keep: np.ndarray, path: Path) -> Path:
     """The full-range forms: against flow azimuth (rig yaw) to +-180 deg at alpha 0 with the
     sideslip data, and the control effectiveness against alpha to +-180 deg."""
+    # heavy
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(13, 9.5))

@@ -76,6 +76,7 @@ def _segments(traj: Mapping[str, Any]) -> list[tuple[int, int, str]]:
 
 def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
     """Save atomically: a temporary file beside `path`, renamed over it once complete."""
+    # heavy
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     out = Path(path)
@@ -95,6 +96,7 @@ def plot_side_view(
     silhouette_every: float = 0.25,
 ) -> Path:
     """Flight path in the x–z plane (z down the page, equal scales) with pitch silhouettes."""
+    # heavy
     from matplotlib.figure import Figure
     from matplotlib.patches import Polygon, Rectangle
 
@@ -168,6 +170,7 @@ def plot_traces(
     traj: Mapping[str, np.ndarray], path: str | os.PathLike[str], *, title: str | None = None
 ) -> Path:
     """Stacked time traces of position, velocity, attitude, rate, controls (and reward)."""
+    # heavy
     from matplotlib.figure import Figure
 
     _require(traj, _TRACE_COLUMNS)
@@ -230,6 +233,7 @@ _FRAME_SCALE = 5.0  # silhouette drawn 5x life size so its attitude reads at 240
 
 def _frame_artists(width: int, height: int) -> dict[str, Any]:
     """One Figure, canvas and set of artists per image size, reused for every frame."""
+    # heavy
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Polygon

@@ -31,6 +31,7 @@ def _wing_tips(phi: float, theta: float, psi: float) -> np.ndarray:
 
 
 def plot_flight_3d(flight: Mapping[str, Any], path: str | Path, title: str = "") -> Path:
+    # heavy
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

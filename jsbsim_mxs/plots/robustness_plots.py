@@ -29,6 +29,7 @@ def level_kind(level: Mapping[str, Any]) -> str:
 
 
 def _png(fig: Any) -> bytes:
+    # heavy
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(fig)
@@ -58,6 +59,7 @@ def plot_ladder(result: Mapping[str, Any], episodes: Sequence[Any], title: str =
 
     `episodes` are the flown episodes (objects with `level`, `manoeuvre`, `terminal_reward` and
     `success`), in the order flown."""
+    # heavy
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -125,6 +127,7 @@ def plot_comparison(groups: Mapping[str, Sequence[Mapping[str, Any]]], title: st
     """Groups of runs (label -> robustness results, one per seed) over the same ladder: per
     manoeuvre the success rate and the median terminal reward per level, the bar the median
     over the group's seeds and each dot one seed."""
+    # heavy
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
 

@@ -1,6 +1,6 @@
 # rl-zoo3 hyperparameters of the presets, one entry per registered env id (the
 # presets rl-zoo3 cannot express are listed at the end). Generated from
-# jsbsim_mxs/presets/*.toml by `python tools/rl_zoo3_yaml.py` (a test checks they
+# jsbsim_mxs/presets/*.toml by `python tools/preset_files.py` (a test checks they
 # agree); the env settings are the ids' own kwargs. Use with (from any folder):
 #   python -m rl_zoo3.train --algo ppo --env jsbsim_mxs/RunE-v0 \
 #       --gym-packages jsbsim_mxs \
@@ -209,6 +209,22 @@ jsbsim_mxs/RunE-v0:  # Run E: climb within 30 m
   learning_rate: 0.0003
   n_steps: 2048
   batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
+jsbsim_mxs/RunE-fast-v0:  # Run E-fast: climb within 30 m, eight envs, minibatch 256
+  n_envs: 8
+  n_timesteps: 250000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
   n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95

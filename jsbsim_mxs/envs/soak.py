@@ -14,7 +14,7 @@ that do not start where asked (pitch, u, w; reported, not fatal), divergences
 (`info["diverged"]`) and episodes, and prints one JSON summary line on stdout. Exits 1 if there was
 any exception, non-finite observation or non-finite reward.
 
-    python tools/soak.py --steps 1000000 --seed 0
+    python -m jsbsim_mxs.envs.soak --steps 1000000 --seed 0
 """
 
 from __future__ import annotations
@@ -30,9 +30,8 @@ import warnings
 import gymnasium as gym
 import numpy as np
 
-import jsbsim_mxs  # noqa: F401  (registers the env)
-
-ENV_ID = "jsbsim_mxs/MXS-v0"
+# The module:id form makes gym import the package, which registers the id, as a user would.
+ENV_ID = "jsbsim_mxs:jsbsim_mxs/MXS-v0"
 MAX_RATE = math.radians(60.0)
 WAYPOINTS = {"x_lim": 45.0, "w_wp": 0.15, "waypoints": [(10.0, -2.0), (30.0, 5.0)]}
 CONFIGS: list[dict] = [

@@ -4,7 +4,7 @@ Each run goes to runs/paper/<RUN>-s<SEED> through the real CLI (`jsbsim-mxs trai
 the full run folder and its evaluation. Finished runs are skipped and interrupted ones resumed,
 so the script can simply be started again. Usage:
 
-    python tools/reproduce.py [--runs CFGADBE] [--seeds 0 1 2] [--jobs 2] [--out runs/paper]
+    jsbsim-mxs results reproduce [--runs CFGADBE] [--seeds 0 1 2] [--jobs 2] [--out runs/paper]
 """
 
 from __future__ import annotations
@@ -19,13 +19,13 @@ from pathlib import Path
 ORDER = "CFGABDE"
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
     ap.add_argument("--runs", default=ORDER, help="which runs, e.g. CFG (default all)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--jobs", type=int, default=2, help="runs at once (one per core)")
     ap.add_argument("--out", default="runs/paper")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     todo = [(r, s) for s in args.seeds for r in ORDER if r in args.runs.upper()]
     running: list[tuple[str, subprocess.Popen]] = []
     log_dir = Path(args.out)
@@ -55,6 +55,3 @@ def main() -> int:
                 running.remove((name, proc))
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -7,9 +7,10 @@ episode length, then the median over seeds; with --sampled N also the successes 
 from the published start flown with sampled actions, as in training, torch seeded with 0) and
 copies the best seed's evaluation figures to
 docs/figures/NAME_*.png. With --results the table replaces the part of that file between
-`<!-- seeds:NAME begin (tools/seed_table.py) -->` and `<!-- seeds:NAME end -->`. Usage:
+`<!-- seeds:NAME begin (jsbsim-mxs results seed-table) -->` and `<!-- seeds:NAME end -->`. Usage:
 
-    python tools/seed_table.py --name roll runs/roll/roll-s0 runs/roll/roll-s1 runs/roll/roll-s2 \\
+    jsbsim-mxs results seed-table --name roll runs/roll/roll-s0 runs/roll/roll-s1 \\
+        runs/roll/roll-s2 \\
         [--sampled 50] [--figures docs/figures] [--results docs/RESULTS.md]
 """
 
@@ -20,18 +21,18 @@ import json
 import shutil
 import statistics
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
-from jsbsim_mxs.cli import main as cli
-from jsbsim_mxs.files import between_markers, write_atomic
+from ..envs.episodes import evaluate_policy
+from ..files import between_markers, write_atomic
+from ..training import runs
 
 
 def _sampled(run: Path, episodes: int) -> dict[str, int]:
     """Successes per manoeuvre in `episodes` episodes flown with sampled actions."""
-    import torch
+    import torch  # heavy
 
-    from jsbsim_mxs.envs.episodes import evaluate_policy
-    from jsbsim_mxs.training import runs
 
     torch.manual_seed(0)
     model = runs.load_model(run)
@@ -40,7 +41,7 @@ def _sampled(run: Path, episodes: int) -> dict[str, int]:
     return {m: round(r["success_rate"] * episodes) for m, r in result.items() if m != "all"}
 
 
-def _load(run: Path, sampled: int) -> dict:
+def _load(run: Path, sampled: int, cli: Callable[[list[str]], int]) -> dict:
     summary = run / "eval" / "summary.json"
     if not summary.is_file() and cli(["evaluate", str(run)]) != 0:
         raise SystemExit(f"seed_table: {run}: evaluate failed")
@@ -86,8 +87,9 @@ def render(name: str, entries: list[dict], figures: Path | None, sampled: int = 
     return "\n".join(lines) + "\n"
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None, prog: str | None = None,
+         cli: Callable[[list[str]], int] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
     ap.add_argument("--name", required=True, help="section and figure prefix, e.g. roll")
     ap.add_argument("runs", nargs="+", type=Path, help="run folders, one per seed")
     ap.add_argument("--sampled", type=int, default=0, metavar="N",
@@ -98,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     for run in args.runs:
         if not (run / "model.zip").is_file():
             ap.error(f"{run}: not a finished run (no model.zip)")
-    begin = f"<!-- seeds:{args.name} begin (tools/seed_table.py) -->"
+    begin = f"<!-- seeds:{args.name} begin (jsbsim-mxs results seed-table) -->"
     end = f"<!-- seeds:{args.name} end -->"
     if args.results:  # checked before any flying or copying
         parts = between_markers(args.results.read_text(), begin, end)
@@ -107,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             return 2
     args.figures.mkdir(parents=True, exist_ok=True)
-    table = render(args.name, [_load(r, args.sampled) for r in args.runs], args.figures,
+    table = render(args.name, [_load(r, args.sampled, cli) for r in args.runs], args.figures,
                    args.sampled)
     print(table)
     if args.results:
@@ -115,6 +117,3 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {args.results}")
     return 0
 
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -15,9 +15,10 @@ followed by why it failed: what failed in the success test, or the broken limit;
 when every recipe run has a best_model.zip: its final model.zip, and the model that did best in
 the evaluation during training, which for a run without start noise is this very flight) and draws
 docs/figures/recipe_NAME.png. With --results the table replaces the part of that file between
-`<!-- recipe:NAME begin (tools/recipe_table.py) -->` and `<!-- recipe:NAME end -->`. Usage:
+`<!-- recipe:NAME begin (jsbsim-mxs results recipe-table) -->` and
+`<!-- recipe:NAME end -->`. Usage:
 
-    python tools/recipe_table.py --name E --published runs/paper/E-s{0,1,2} \\
+    jsbsim-mxs results recipe-table --name E --published runs/paper/E-s{0,1,2} \\
         --recipe sweeps/E-wind/trials/E-wind-*-s* [--figures docs/figures] \\
         [--results docs/RESULTS.md]
 """
@@ -30,11 +31,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from jsbsim_mxs.envs.episodes import evaluate_policy
-from jsbsim_mxs.files import between_markers, write_atomic
-from jsbsim_mxs.training import runs
-from jsbsim_mxs.training.config import ConfigError, load_preset
-from jsbsim_mxs.tune.sweep import read_curve
+from ..envs.episodes import evaluate_policy
+from ..files import between_markers, write_atomic
+from ..training import runs
+from ..training.config import ConfigError, load_preset
+from ..tune.sweep import read_curve
 
 # The env keys that make "the published start": copied from the published config onto each run's.
 CONDITIONS = ("start", "airspeed", "airspeed_noise", "alpha_noise", "gamma_noise", "wind",
@@ -102,10 +103,10 @@ def render(groups: dict[str, list[dict[str, Any]]]) -> str:
 def plot(name: str, recipe: list[dict[str, Any]], published_median: float | None,
          path: Path, label: str = "recipe") -> bool:
     """The recipe's evaluation curves: each seed, and their median where all seeds have one."""
-    import matplotlib
+    import matplotlib  # heavy
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # heavy
 
     curves = {e["seed"]: read_curve(e["run"]) for e in recipe}
     curves = {s: c for s, c in curves.items() if c}
@@ -144,7 +145,7 @@ def plot(name: str, recipe: list[dict[str, Any]], published_median: float | None
 
 def _markers(path: Path, name: str) -> tuple[str, str]:
     """The text of `path` before and after NAME's table (markers kept), or a one-line error."""
-    begin = f"<!-- recipe:{name} begin (tools/recipe_table.py) -->"
+    begin = f"<!-- recipe:{name} begin (jsbsim-mxs results recipe-table) -->"
     end = f"<!-- recipe:{name} end -->"
     try:
         doc = path.read_text(encoding="utf-8")
@@ -161,8 +162,8 @@ def splice(path: Path, name: str, text: str) -> None:
     write_atomic(path, (head + text + tail).encode())
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    p = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     p.add_argument("--name", required=True, help="the recipe's name (table marker, figure)")
     p.add_argument("--published", nargs="*", type=Path, default=[],
                    help="run folders trained with the published preset")
@@ -205,6 +206,3 @@ def main(argv: list[str] | None = None) -> int:
         splice(a.results, a.name, table)
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

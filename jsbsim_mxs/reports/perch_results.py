@@ -18,8 +18,8 @@ Writes the tables between the markers below in docs/RESULTS.md and copies the be
 figures. ``--iterations RUN ...`` prints the first table for other run folders (earlier reward
 designs, whose configs hold other keys) and writes nothing. Usage:
 
-    python tools/perch_results.py --runs /work/logs/issue12/runs [--out docs] [--episodes 50]
-    python tools/perch_results.py --iterations RUN [RUN ...]
+    jsbsim-mxs results perch --runs /work/logs/issue12/runs [--out docs] [--episodes 50]
+    jsbsim-mxs results perch --iterations RUN [RUN ...]
 """
 
 from __future__ import annotations
@@ -34,7 +34,12 @@ from pathlib import Path
 
 import numpy as np
 
-BEGIN, END = "<!-- perch: begin (tools/perch_results.py) -->", "<!-- perch: end -->"
+from ..envs.env import MXSEnv
+from ..envs.episodes import fly_episode
+from ..flight import trajectory
+from ..training import runs
+
+BEGIN, END = "<!-- perch: begin (jsbsim-mxs results perch) -->", "<!-- perch: end -->"
 
 
 def flight_margin(run: Path) -> dict:
@@ -42,8 +47,6 @@ def flight_margin(run: Path) -> dict:
 
     Reads the perch geometry from config.toml as plain TOML (earlier designs had other reward
     keys, so it is not validated) with the example's defaults, and eval/output.csv."""
-    from jsbsim_mxs.flight import trajectory
-
     env = tomllib.loads((run / "config.toml").read_text())["env"]
     xp, zp = env.get("ahead", 20.0), env.get("below", 5.0)
     radius, vmax = env.get("radius", 1.0), env.get("max_speed", 3.0)
@@ -81,6 +84,7 @@ def evaluation(run: Path) -> dict:
 def training_curve(run: Path) -> tuple[float, int, float]:
     """Largest and last mean episode reward of training (TensorBoard rollout/ep_rew_mean, over
     SB3's last 100 episodes), with the step of the largest."""
+    # heavy: TensorBoard's reader
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     files = sorted((run / "tb").rglob("events.out.tfevents.*"))
@@ -94,11 +98,8 @@ def training_curve(run: Path) -> tuple[float, int, float]:
 def perch_counts(run: Path, args: argparse.Namespace) -> dict:
     """Perches of the stochastic policy, of the deterministic one from noisy starts, and of each
     checkpoint's deterministic flight from the published start."""
-    import torch
+    import torch  # heavy
 
-    from jsbsim_mxs.envs.env import MXSEnv
-    from jsbsim_mxs.envs.episodes import fly_episode
-    from jsbsim_mxs.training import runs
 
     model = runs.load_model(run)
     cfg = runs.load_config(run)
@@ -173,18 +174,18 @@ def robustness_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=Path)
     ap.add_argument("--iterations", type=Path, nargs="+", metavar="RUN")
     ap.add_argument("--out", type=Path, default=Path("docs"))
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--airspeed-noise", type=float, default=1.0)
     ap.add_argument("--gamma-noise", type=float, default=0.1)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if args.iterations:
         print(iterations(args.iterations))
-        return
+        return 0
     if args.runs is None:
         ap.error("give --runs DIR or --iterations RUN ...")
     runs = sorted(p for p in args.runs.glob("perch-s*") if (p / "eval" / "summary.json").is_file())
@@ -218,6 +219,4 @@ def main() -> None:
     tmp.replace(results)
     print(text)
 
-
-if __name__ == "__main__":
-    main()
+    return 0

@@ -1,12 +1,12 @@
 """Collect the paper-reproduction runs into docs/RESULTS.md and docs/figures/.
 
-Reads runs/paper/<RUN>-s<SEED>/ (metadata.json, eval/summary.json, eval figures) as written by
-tools/reproduce.py, flies the linked descent-then-hover of run G's best seed, and writes the
-tables: per run and seed the wall time, steps/s, terminal reward, end reason and end state, and
-the median over seeds. The comparison with the paper is in docs/RESULTS.md's hand-written part,
-kept between the markers below. Usage:
+Reads runs/paper/<RUN>-s<SEED>/ (metadata.json, eval/summary.json, eval figures) as written
+by `jsbsim-mxs results reproduce`, flies the linked descent-then-hover of run G's best seed, and
+writes the tables: per run and seed the wall time, steps/s, terminal reward, end reason and end
+state, and the median over seeds. The comparison with the paper is in docs/RESULTS.md's
+hand-written part, kept between the markers below. Usage:
 
-    python tools/results.py [--runs runs/paper] [--out docs] [--only G]
+    jsbsim-mxs results paper [--runs runs/paper] [--out docs] [--only G]
 """
 
 from __future__ import annotations
@@ -15,11 +15,10 @@ import argparse
 import json
 import shutil
 import statistics
+from collections.abc import Callable
 from pathlib import Path
 
-from jsbsim_mxs.cli import main as cli
-
-BEGIN, END = "<!-- tables: begin (tools/results.py) -->", "<!-- tables: end -->"
+BEGIN, END = "<!-- tables: begin (jsbsim-mxs results paper) -->", "<!-- tables: end -->"
 PAPER = {
     "A": "descent within 30 m: dives, pitches nose up near the end to bleed energy",
     "B": "descent through (10, -2) and (30, 5) within 45 m: pitches up for the first waypoint, "
@@ -65,7 +64,9 @@ def score(entry: dict) -> float:
     return sum(m["terminal_reward_mean"] for m in entry["summary"]["manoeuvres"].values())
 
 
-def render(table: dict[str, list[dict]], figures: Path, runs: str = "ABCDEFG") -> str:
+def render(table: dict[str, list[dict]], figures: Path, runs: str = "ABCDEFG",
+           cli: Callable[[list[str]], int] | None = None) -> str:
+    """The tables block; `cli` (jsbsim-mxs's main) flies run G's linked flight."""
     lines = []
     for run in runs:
         entries = table.get(run, [])
@@ -102,7 +103,7 @@ def render(table: dict[str, list[dict]], figures: Path, runs: str = "ABCDEFG") -
             shutil.copyfile(png, target)
             lines.append(f"![Run {run} {png.stem}](figures/{target.name})")
         lines.append("")
-    if "G" in runs and table.get("G"):
+    if "G" in runs and table.get("G") and cli is not None:
         best = max(table["G"], key=score)
         cli(["link", str(best["folder"]), "--sequence", "descent,hover"])
         link = json.loads((best["folder"] / "eval" / "link_descent_hover.json").read_text())
@@ -127,18 +128,19 @@ def _sections(body: str) -> dict[str, str]:
     return parts
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None, prog: str | None = None,
+         cli: Callable[[list[str]], int] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
     ap.add_argument("--runs", default="runs/paper")
     ap.add_argument("--out", default="docs")
     ap.add_argument("--only", default="ABCDEFG",
                     help="rewrite only these runs' sections (e.g. G), keeping the others")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     out = Path(args.out)
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     only = args.only.upper()
-    body = render(collect(Path(args.runs)), figures, only)
+    body = render(collect(Path(args.runs)), figures, only, cli)
     doc = out / "RESULTS.md"
     text = doc.read_text() if doc.is_file() else f"# Results\n\n{BEGIN}\n{END}\n"
     head, _, rest = text.partition(BEGIN)
@@ -150,6 +152,4 @@ def main() -> None:
     doc.write_text(f"{head}{BEGIN}\n\n{body}\n{END}{tail}")
     print(f"wrote {doc}")
 
-
-if __name__ == "__main__":
-    main()
+    return 0

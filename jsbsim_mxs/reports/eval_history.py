@@ -5,7 +5,7 @@ first and last step it did, its best terminal reward; and in how many evaluation
 manoeuvre succeeded at once (what a best model of a run flying several needs). Reads
 evaluations.csv (an evaluation repeated by a resumed session counts once, its latest row).
 
-    python tools/eval_history.py SWEEP/trials/F-*-s0 SWEEP/trials/F-*-s1
+    jsbsim-mxs results eval-history SWEEP/trials/F-*-s0 SWEEP/trials/F-*-s1
 """
 
 from __future__ import annotations
@@ -46,8 +46,8 @@ def rows(run: Path) -> list[list[str]]:
     return table
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", type=Path, help="run (trial) folders")
     args = parser.parse_args(argv)
     head = ["run", "manoeuvre", "evaluations", "succeeded", "first", "last", "best reward",
@@ -62,6 +62,3 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(lines))
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -8,15 +8,15 @@ level the table gives, per group, the success rate and the median terminal rewar
 median over the group's runs with the lowest and highest run in brackets; the figure
 (docs/figures/robustness_<NAME>.png) shows the same with one dot per run. Usage:
 
-    python tools/robustness_table.py --name descent \\
+    jsbsim-mxs results robustness-table --name descent \\
         --group nominal runs/paper/A-s0 runs/paper/A-s1 runs/paper/A-s2 \\
         --group randomised runs/wind/A-wind-s0 runs/wind/A-wind-s1 runs/wind/A-wind-s2 \\
         [--episodes 50] [--seed 0] [--levels FILE] [--best] [--figures docs/figures] \\
         [--results docs/RESULTS.md]
 
 The table is printed; with --results it also replaces the part of that file between
-`<!-- robustness:NAME begin (tools/robustness_table.py) -->` and `<!-- robustness:NAME end -->`
-(add the two markers where the table belongs).
+`<!-- robustness:NAME begin (jsbsim-mxs results robustness-table) -->` and
+`<!-- robustness:NAME end -->` (add the two markers where the table belongs).
 """
 
 from __future__ import annotations
@@ -28,14 +28,14 @@ import os
 import re
 import statistics
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from jsbsim_mxs.cli import main as cli
-from jsbsim_mxs.evaluation import robustness
-from jsbsim_mxs.files import between_markers, write_atomic
-from jsbsim_mxs.plots.robustness_plots import plot_comparison
-from jsbsim_mxs.training import runs as run_folders
+from ..evaluation import robustness
+from ..files import between_markers, write_atomic
+from ..plots.robustness_plots import plot_comparison
+from ..training import runs as run_folders
 
 
 class ToolError(Exception):
@@ -53,7 +53,8 @@ def _matches(result: Any, levels: tuple[robustness.Level, ...], episodes: int,
 
 
 def load_or_fly(run: Path, levels: tuple[robustness.Level, ...], episodes: int, seed: int,
-                levels_file: str | None, best: bool = False) -> dict[str, Any]:
+                levels_file: str | None, best: bool = False,
+                cli: Callable[[list[str]], int] | None = None) -> dict[str, Any]:
     model = run_folders.BEST_MODEL if best else run_folders.MODEL
     path = run / robustness.out_dir(model) / "robustness.json"
     try:
@@ -68,7 +69,7 @@ def load_or_fly(run: Path, levels: tuple[robustness.Level, ...], episodes: int, 
         if best:
             args.append("--best")
         with contextlib.redirect_stdout(sys.stderr):  # stdout carries the table only
-            code = cli(args)
+            code = cli(args) if cli is not None else 2
         if code != 0:
             raise ToolError(f"{run}: `jsbsim-mxs robustness` failed (see above)")
         result = json.loads(path.read_text())
@@ -113,8 +114,9 @@ def table(groups: dict[str, list[dict[str, Any]]], episodes: int, figure: str) -
     return "\n".join(lines) + "\n"
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None, prog: str | None = None,
+         cli: Callable[[list[str]], int] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
     ap.add_argument("--name", required=True, help="figure name: robustness_NAME.png")
     ap.add_argument("--group", nargs="+", action="append", required=True,
                     metavar=("LABEL", "RUN"), help="a label and its run folders (repeatable)")
@@ -141,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         levels = (robustness.load_levels(args.levels) if args.levels
                   else robustness.DEFAULT_LADDER)
         groups = {label: [load_or_fly(r, levels, args.episodes, args.seed, args.levels,
-                                      args.best) for r in runs]
+                                      args.best, cli) for r in runs]
                   for label, runs in spec.items()}
         figure = Path(args.figures) / f"robustness_{args.name}.png"
         rel = os.path.relpath(figure, Path(args.results).parent) if args.results else str(figure)
@@ -149,7 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         doc = None
         if args.results:
             doc = Path(args.results)
-            begin = f"<!-- robustness:{args.name} begin (tools/robustness_table.py) -->"
+            begin = f"<!-- robustness:{args.name} begin (jsbsim-mxs results robustness-table) -->"
             end = f"<!-- robustness:{args.name} end -->"
             parts = between_markers(doc.read_text() if doc.is_file() else "", begin, end)
             if parts is None:
@@ -169,6 +171,3 @@ def main(argv: list[str] | None = None) -> int:
     print(md, end="")
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

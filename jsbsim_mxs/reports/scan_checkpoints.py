@@ -6,7 +6,7 @@ test of docs/MANOEUVRES.md, as `jsbsim-mxs evaluate` flies it), and one line per
 steps, then per manoeuvre success (OK or --), terminal reward and end reason; last, how many
 checkpoints succeeded in every manoeuvre. It reads the run folders and writes nothing. Usage:
 
-    python tools/scan_checkpoints.py runs/paper/G-s0 runs/paper/G-s1 [--csv scan.csv]
+    jsbsim-mxs results scan-checkpoints runs/paper/G-s0 runs/paper/G-s1 [--csv scan.csv]
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ import csv
 import sys
 from pathlib import Path
 
-from jsbsim_mxs.envs.episodes import evaluate_policy
-from jsbsim_mxs.training import runs
-from jsbsim_mxs.training.config import ConfigError
+from ..envs.episodes import evaluate_policy
+from ..training import runs
+from ..training.config import ConfigError
 
 
 def fail(msg: str) -> None:
@@ -50,8 +50,8 @@ def scan(run: Path) -> list[dict[str, object]]:
     return rows
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     ap.add_argument("runs", nargs="+", type=Path, help="run folders with checkpoints/")
     ap.add_argument("--csv", type=Path, help="also write every flight to this CSV (new file)")
     args = ap.parse_args(argv)
@@ -87,6 +87,3 @@ def main(argv: list[str] | None = None) -> int:
             w.writerows(every)
     return 0
 
-
-if __name__ == "__main__":
-    raise SystemExit(main())

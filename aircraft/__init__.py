@@ -1,1 +1,0 @@
-"""Data only: the JSBSim aircraft folders, shipped inside the wheel as `jsbsim_mxs.aircraft`."""

@@ -1,1 +1,0 @@
-"""Data only: the JSBSim scenario scripts, shipped inside the wheel as `jsbsim_mxs.scripts`."""
