@@ -1,7 +1,7 @@
 """Time to success: the training wall time from a run's start to its first deterministic
 evaluation (during training) that passes the success test, per run and median over runs.
 
-    python -m jsbsim_mxs.evaluation.timing RUN [RUN ...] [--json]
+    jsbsim-mxs results time-to-success RUN [RUN ...] [--json]
 
 An evaluation passes when every episode of every manoeuvre it flew succeeded (success rate 1 in
 each manoeuvre's row of evaluations.csv). The time is the run's training wall time when that

@@ -13,6 +13,7 @@ import argparse
 from collections.abc import Callable
 from typing import Any
 
+from ..evaluation import timing
 from . import (
     eval_history,
     perch_results,
@@ -34,6 +35,7 @@ REPORTS: dict[str, tuple[Any, str]] = {
     "perch": (perch_results, "collect the perched-landing runs into docs/RESULTS.md"),
     "eval-history": (eval_history, "count the successful evaluations during training"),
     "scan-checkpoints": (scan_checkpoints, "fly every checkpoint of a run, one line each"),
+    "time-to-success": (timing, "wall and CPU time to the first successful evaluation"),
 }
 # The reports that run CLI commands themselves and so take the CLI's main.
 _USE_CLI = {"paper", "seed-table", "robustness-table"}
