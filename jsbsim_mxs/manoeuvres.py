@@ -125,8 +125,15 @@ class Outcome:
     missed: str | None = None
 
     def __post_init__(self) -> None:
-        # Cheap checks (one Outcome per step): a NaN reward or a 'no' that reads as True would
-        # otherwise reach the agent, or the episode's end, silently.
+        # Checked (one Outcome per step): a NaN reward or a 'no' that reads as True would
+        # otherwise reach the agent, or the episode's end, silently. The usual case first, fast:
+        # a finite float (x - x is 0 only then) and plain bools.
+        r = self.reward
+        if (type(r) is float and r - r == 0.0 and type(self.terminated) is bool
+                and type(self.success) is bool and type(self.terms) is dict
+                and (self.reason is None or type(self.reason) is str)
+                and (self.missed is None or type(self.missed) is str)):
+            return
         try:
             finite = not isinstance(self.reward, bool | str) and math.isfinite(self.reward)
         except TypeError:

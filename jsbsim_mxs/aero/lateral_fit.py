@@ -334,7 +334,7 @@ def build_params(values: dict[str, float], fits: Fits, rates: bool = True) -> La
 
 #: The fit is refused when, with every parameter's column of the Jacobian scaled to 1, its
 #: smallest singular value is below this fraction of the largest: some combination of
-#: parameters is then not determined by the data (the tunnel file: about 2e-2).
+#: parameters is then not determined by the data (the shared tunnel file: 3.9e-3).
 MIN_CONDITION = 1e-4
 
 

@@ -312,18 +312,7 @@ _TRAINER_RANGES: dict[str, tuple[str, Callable[[Any], bool]]] = {
     "n_epochs": ("an integer >= 1", _count(1)),
     "target_policy_noise": ("a number >= 0", lambda v: _is_num(v) and v >= 0),
     "target_noise_clip": ("a number >= 0", lambda v: _is_num(v) and v >= 0),
-    "ent_coef": ("a number >= 0, 'auto' or 'auto_X' with X > 0",
-                 lambda v: (_is_num(v) and v >= 0) or v == "auto" or (
-                     isinstance(v, str) and v.startswith("auto_")
-                     and _is_num(_float_or_none(v[5:])) and float(v[5:]) > 0)),
 }
-
-
-def _float_or_none(text: str) -> float | None:
-    try:
-        return float(text)
-    except ValueError:
-        return None
 
 
 def _check_trainer_ranges(tables: dict[str, dict[str, Any]], fail: Callable[[str], Any]) -> None:
