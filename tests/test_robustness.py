@@ -257,3 +257,23 @@ def test_same_seed_same_outputs_and_the_comparison_table(
     assert flown_best["model"] == "best_model.zip"
     assert next(s for s in best_md.splitlines() if s.startswith("| calm |")) == \
         "| calm | " + " | ".join(line.split(" | ")[1:3]) + " |"
+
+
+def test_the_table_flies_best_per_run_and_judges_the_bar(
+        run: Path, ladder: Path, flown: tuple[dict, str], tmp_path: Path,
+        capsys: pytest.CaptureFixture) -> None:
+    other = tmp_path / "G"
+    shutil.copytree(run, other, ignore=shutil.ignore_patterns("robustness", "tb"))
+    shutil.copyfile(other / "model.zip", other / "best_model.zip")
+    common = ["--episodes", str(EPISODES), "--seed", str(SEED), "--levels", str(ladder),
+              "--figures", str(tmp_path / "fig")]
+    # RUN@best flies that run's best_model.zip into robustness_best/, beside a model.zip run.
+    assert main([*TABLE, "--name", "m", "--group", "g", str(run), f"{other}@best",
+                 *common]) == 0
+    capsys.readouterr()
+    assert (other / "robustness_best" / "robustness.json").is_file()
+    assert not (other / "robustness").exists()
+    # The bar needs its levels: a ladder without them is a one-line error.
+    assert main([*TABLE, "--name", "m", "--group", "g", str(run), "--bar", *common]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no level 'turbulence light'" in err

@@ -1,17 +1,20 @@
 """Compare groups of runs over the robustness ladder: a markdown table and a figure for RESULTS.md.
 
-Each group is a label and its run folders (one per seed). Every run's robustness/robustness.json
-(with --best, robustness_best/: its best_model.zip, the controller of a recipe that keeps its
-best evaluated model) is read; a run without one, or with one flown over other episodes, seed or
+Each group is a label and its run folders (one per seed; `RUN@best` for that run's
+best_model.zip). Every run's robustness/robustness.json (with --best or @best,
+robustness_best/: its best_model.zip, the controller of a recipe that keeps its best evaluated
+model) is read; a run without one, or with one flown over other episodes, seed or
 levels than asked, is flown first (`jsbsim-mxs robustness [--best]`). For each manoeuvre and
 level the table gives, per group, the success rate and the median terminal reward, each the
 median over the group's runs with the lowest and highest run in brackets; the figure
-(docs/figures/robustness_<NAME>.png) shows the same with one dot per run. Usage:
+(docs/figures/robustness_<NAME>.png) shows the same with one dot per run. With --bar a second
+table says which runs meet the robust recipes' bar (`robustness.ROBUST_BAR`). Usage:
 
     jsbsim-mxs results robustness-table --name descent \\
         --group nominal runs/paper/A-s0 runs/paper/A-s1 runs/paper/A-s2 \\
         --group randomised runs/wind/A-wind-s0 runs/wind/A-wind-s1 runs/wind/A-wind-s2 \\
-        [--episodes 50] [--seed 0] [--levels FILE] [--best] [--figures docs/figures] \\
+        [--episodes 50] [--seed 0] [--ladder NAME|FILE] [--best] [--bar] \\
+        [--figures docs/figures] \\
         [--results docs/RESULTS.md]
 
 The table is printed; with --results it also replaces the part of that file between
@@ -46,7 +49,7 @@ def _matches(result: Any, levels: tuple[robustness.Level, ...], episodes: int,
              seed: int) -> bool:
     try:
         return (result["episodes"] == episodes and result["seeds"][0] == seed
-                and [{k: lv[k] for k in ("name", "wind", "start_noise")}
+                and [{k: v for k, v in lv.items() if k != "manoeuvres"}
                      for lv in result["levels"]] == [lv.to_json() for lv in levels])
     except (KeyError, TypeError, IndexError):
         return False
@@ -114,40 +117,69 @@ def table(groups: dict[str, list[dict[str, Any]]], episodes: int, figure: str) -
     return "\n".join(lines) + "\n"
 
 
+def bar_table(groups: dict[str, list[dict[str, Any]]], labels: dict[str, list[str]]) -> str:
+    """Which runs meet the robust recipes' bar (robustness.ROBUST_BAR), and where the others
+    fall short: one row per group and manoeuvre."""
+    bar = ", ".join(f"{name} ≥ {least:.0%}" for name, least in robustness.ROBUST_BAR.items())
+    lines = [f"The bar ({bar}; 50 seeded episodes per level): runs that meet it, and where "
+             "the others fall short.", "", "| group | manoeuvre | runs meeting the bar | "
+             "short of it |", "| --- | --- | --- | --- |"]
+    for label, rs in groups.items():
+        misses = [robustness.bar_misses(r) for r in rs]
+        for m in dict.fromkeys(m for r in rs for m in r["manoeuvres"]):
+            ok = sum(not miss.get(m) for miss in misses)
+            short = "; ".join(f"{run}: {', '.join(miss[m])}"
+                              for run, miss in zip(labels[label], misses, strict=True)
+                              if miss.get(m)) or "—"
+            lines.append(f"| {label} | {m} | {ok} of {len(rs)} | {short} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None, prog: str | None = None,
          cli: Callable[[list[str]], int] | None = None) -> int:
     ap = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
     ap.add_argument("--name", required=True, help="figure name: robustness_NAME.png")
     ap.add_argument("--group", nargs="+", action="append", required=True,
-                    metavar=("LABEL", "RUN"), help="a label and its run folders (repeatable)")
+                    metavar=("LABEL", "RUN"),
+                    help="a label and its run folders (repeatable); RUN@best flies that run's "
+                         "best_model.zip")
     ap.add_argument("--episodes", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--levels", help="ladder TOML (default: the built-in ladder)")
+    ap.add_argument("--ladder", "--levels", dest="levels", metavar="NAME|FILE",
+                    help="'default' (the built-in ladder), 'outdoor' or a ladder TOML")
     ap.add_argument("--best", action="store_true",
                     help="each run's best_model.zip (robustness_best/) instead of model.zip")
     ap.add_argument("--figures", default="docs/figures")
     ap.add_argument("--results", help="markdown file whose robustness:NAME markers get the table")
+    ap.add_argument("--bar", action="store_true",
+                    help="add which runs meet the robust recipes' bar (light turbulence >= 90%%, "
+                         "moderate and outdoor >= 80%%): needs a ladder with those levels")
     args = ap.parse_args(argv)
     try:
         if not re.fullmatch(r"[A-Za-z0-9_-]+", args.name):
             raise ToolError(f"--name must be letters, digits, - or _, got {args.name!r}")
         if args.episodes < 1 or args.seed < 0:
             raise ToolError("--episodes must be >= 1 and --seed >= 0")
-        spec: dict[str, list[Path]] = {}
+        spec: dict[str, list[tuple[Path, bool]]] = {}
         for label, *runs in args.group:
             if not runs:
                 raise ToolError(f"--group {label}: give the group's run folders after its label")
             if label in spec:
                 raise ToolError(f"--group {label}: the label is used twice")
-            spec[label] = [Path(r) for r in runs]
+            spec[label] = [(Path(r.removesuffix("@best")), args.best or r.endswith("@best"))
+                           for r in runs]
         levels = (robustness.load_levels(args.levels) if args.levels
                   else robustness.DEFAULT_LADDER)
         groups = {label: [load_or_fly(r, levels, args.episodes, args.seed, args.levels,
-                                      args.best, cli) for r in runs]
+                                      best, cli) for r, best in runs]
                   for label, runs in spec.items()}
         figure = Path(args.figures) / f"robustness_{args.name}.png"
         rel = os.path.relpath(figure, Path(args.results).parent) if args.results else str(figure)
         md = table(groups, args.episodes, rel)
+        if args.bar:
+            md += "\n" + bar_table(groups, {label: [r.name + ("@best" if b else "")
+                                                     for r, b in runs]
+                                             for label, runs in spec.items()})
         doc = None
         if args.results:
             doc = Path(args.results)
