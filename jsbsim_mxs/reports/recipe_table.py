@@ -32,14 +32,15 @@ from pathlib import Path
 from typing import Any
 
 from ..envs.episodes import evaluate_policy
+from ..envs.options import BY_NAME, LADDER_KEYS
 from ..files import between_markers, write_atomic
 from ..training import runs
 from ..training.config import ConfigError, load_preset
 from ..tune.sweep import read_curve
 
-# The env keys that make "the published start": copied from the published config onto each run's.
-CONDITIONS = ("start", "airspeed", "airspeed_noise", "alpha_noise", "gamma_noise", "wind",
-              "wind_randomisation")
+# The env keys that make "the published start": copied from the published config onto each run's
+# (the start, and every disturbance: wind, start noise, airframe, latency, sensor errors).
+CONDITIONS = ("start", "airspeed", *LADDER_KEYS)
 
 
 def fail(msg: str) -> None:
@@ -48,7 +49,7 @@ def fail(msg: str) -> None:
 
 
 def conditions(env: dict[str, Any]) -> dict[str, Any]:
-    return {f"env.{k}": env.get(k, {} if k.startswith("wind") else None) for k in CONDITIONS}
+    return {f"env.{k}": env.get(k, BY_NAME[k].default) for k in CONDITIONS}
 
 
 def fly(run: Path, conds: dict[str, Any], model: str = runs.MODEL) -> dict[str, Any]:
