@@ -353,7 +353,8 @@ def test_replay_refuses_rows_longer_than_the_header(tmp_path: Path,
     assert not (tmp_path / "o.csv").exists()
     controls.write_text("elevator,throttle\n0.5236,0.2\n")  # just beyond 30 deg
     line = one_line_error(capsys, ["replay", str(controls), "--out", str(tmp_path / "o.csv")])
-    assert "0.5236 rad is outside the model's ±0.5235987755982988 rad" in line
+    assert ("0.5236 rad is outside the model's ±0.5236 rad (±30°, exactly "
+            "±0.5235987755982988)") in line
 
 
 def test_user_manoeuvres_that_return_nonsense() -> None:
@@ -406,9 +407,11 @@ def _fake_run(folder: Path, manoeuvre: str = "climb") -> Path:
 def test_a_config_edited_to_another_manoeuvre_is_refused(tmp_path: Path) -> None:
     from jsbsim_mxs.training import runs
 
-    runs.load_config(_fake_run(tmp_path / "ok"))
+    ok = _fake_run(tmp_path / "ok")
+    runs.check_trained_manoeuvres(ok, runs.load_config(ok))
+    edited = _fake_run(tmp_path / "edited", "hover")
     with pytest.raises(runs.RunError, match="flies climb, but the run was trained on hover"):
-        runs.load_config(_fake_run(tmp_path / "edited", "hover"))
+        runs.check_trained_manoeuvres(edited, runs.load_config(edited))
 
 
 def test_damaged_run_files_say_what_is_wrong(tmp_path: Path,

@@ -248,9 +248,9 @@ def link_run(run: Path, sequence: list[str], *, seed: int = 0,
     known = list(env.manoeuvre_names)
     unknown = [m for m in sequence if m not in known]
     if not env.multi:
-        raise RunError(f"{run / runs.CONFIG}: link needs a run trained on several manoeuvres "
-                       f"(env.manoeuvres); this one flies only {known[0]} (fly it with "
-                       "`jsbsim-mxs evaluate`)")
+        raise RunError(f"{run / runs.CONFIG}: link needs a multi-manoeuvre run (trained on "
+                       f"several manoeuvres, env.manoeuvres); this one flies only {known[0]} "
+                       "(fly it with `jsbsim-mxs evaluate`)")
     if unknown:
         raise RunError(f"{run / runs.CONFIG}: this run does not fly {', '.join(unknown)} (it "
                        f"flies {', '.join(known)}); give --sequence from those")

@@ -98,7 +98,8 @@ def _parse(file: Path, i: int, row: list[str], idx: list[int],
     if not -elevator_limit - 1e-12 <= eta <= elevator_limit + 1e-12:
         # repr, not rounded: 0.5236 and a limit of 0.5235987755982988 must not read equal
         raise ReplayError(f"{file}: row {i}, column 'elevator': {eta!r} rad is outside the "
-                          f"model's ±{elevator_limit!r} rad (±{math.degrees(elevator_limit):g}°)")
+                          f"model's ±{elevator_limit:.4f} rad (±{math.degrees(elevator_limit):g}°, "
+                          f"exactly ±{elevator_limit!r})")
     if not 0.0 <= tau <= 1.0:
         raise ReplayError(f"{file}: row {i}, column 'throttle': {tau!r} is outside 0..1")
     return eta, tau

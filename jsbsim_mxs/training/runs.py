@@ -184,7 +184,9 @@ def killed_before_checkpoint(run: Path) -> bool:
         return False
     if meta.get("status") == "finished":
         return False
-    return all(model_problem(path) is not None for _, path in list_checkpoints(run))
+    # No checkpoint file at all: nothing is lost by starting over. Damaged ones are kept and
+    # reported (newest_valid_checkpoint), not cleared away.
+    return not list_checkpoints(run)
 
 
 def clear_for_restart(run: Path) -> None:
@@ -224,11 +226,10 @@ def load_config(run: Path) -> RunConfig:
         cfg = _load_config_file(path)
     except ConfigError as exc:
         raise RunError(str(exc)) from None
-    _check_trained_manoeuvres(run, cfg)
     return cfg
 
 
-def _check_trained_manoeuvres(run: Path, cfg: RunConfig) -> None:
+def check_trained_manoeuvres(run: Path, cfg: RunConfig) -> None:
     """A config.toml edited to fly other manoeuvres than the run was trained on (metadata.json
     records those) would evaluate, export or resume the model on a task it never saw."""
     try:
@@ -477,6 +478,8 @@ def load_model(run: Path, name: str = MODEL, **kwargs: Any) -> Any:
     if problem:
         raise RunError(f"{path}: {problem}")
     cfg = _config_or_none(run)
+    if cfg is not None:
+        check_trained_manoeuvres(run, cfg)
     algo = cfg.algo if cfg is not None else "PPO"
     try:
         model = model_class(algo).load(path, device="cpu", **kwargs)

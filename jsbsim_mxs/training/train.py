@@ -724,6 +724,7 @@ def resume_run(run: Path, *, steps: int | None = None, progress: bool = True,
         start_file, start = model_file, done  # a run from before final checkpoints existed
     else:
         start_file, start, notes = runs.newest_valid_checkpoint(run)
+    runs.check_trained_manoeuvres(run, cfg)
     if total <= start and steps is not None:
         raise RunError(f"--steps {steps:,} ({total:,} in whole rollouts) is not beyond the "
                        f"{start:,} steps {run} already has")
