@@ -138,7 +138,8 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    apply_for_run(Path(args.run))  # the kernels it trained on, before torch computes
+    if not args.policy:  # the SB3 model flies on the kernels it trained on; an export on numpy
+        apply_for_run(Path(args.run))
 
     _check_seeds(args.seed, args.episodes)
     noise = {"airspeed_noise": args.airspeed_noise, "alpha_noise": args.alpha_noise,
