@@ -103,7 +103,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..aero import physics
-from ..aero.airframe import Airframe, parse_airframe
+from ..aero.airframe import Airframe
 from ..aero.fits import FitsError, load_fits
 from ..aero.wind import Wind, WindRanges, parse_wind
 from ..flight.sim import Simulator, Start
@@ -304,8 +304,8 @@ class MXSEnv(gym.Env):
     def _init_uncertainty(self, airframe: Mapping[str, Any] | None,
                           named: Mapping[str, Any]) -> None:
         o = opts.BY_NAME
-        spec = o["airframe"].check({} if airframe is None else airframe)
-        self.airframe: Airframe = parse_airframe(spec, "airframe")
+        # The option's check validates the terms once; its spec builds the airframe.
+        self.airframe = Airframe(**o["airframe"].check({} if airframe is None else airframe))
         ranges = o["airframe_randomisation"].check(named["airframe_randomisation"])
         self.airframe_ranges = {k: tuple(v) for k, v in ranges.items()} or None
         lat = o["latency"].check(named["latency"])
