@@ -70,11 +70,13 @@ def test_it_holds_in_light_and_moderate_turbulence(sim):
 
 def test_planar_turbulence_keeps_the_longitudinal_aircraft_on_its_heading(sim):
     # Without it the aircraft yaws away (measured: sideslip past 70 deg by 9 s in light
-    # turbulence); with it the same flight stays within a degree.
-    wild = report.tracking(sim, load_schedule(), "turbulence light", 1, seconds=10.0)
+    # turbulence); with it, the longitudinal aircraft's default, the same flight stays within
+    # a degree. The 6-DoF aircraft has its own lateral aerodynamics and is not held.
+    wild = report.tracking(Simulator(planar=False), load_schedule(), "turbulence light", 1,
+                           seconds=10.0)
     assert wild["heading_change_max_deg"] > 20.0
-    planar = report.tracking(Simulator(planar=True), load_schedule(), "turbulence light", 1,
-                             seconds=10.0)
+    assert sim.planar and not Simulator(six_dof=True).planar
+    planar = report.tracking(sim, load_schedule(), "turbulence light", 1, seconds=10.0)
     assert planar["heading_change_max_deg"] < 1.0
 
 

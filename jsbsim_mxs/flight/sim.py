@@ -114,21 +114,23 @@ class Simulator:
     def __init__(self, root: str | Path | None = None, aircraft: str = AIRCRAFT,
                  frames_per_step: int = physics.FRAMES_PER_STEP,
                  integrators: dict[str, int] | None = None,
-                 six_dof: bool = False, planar: bool = False) -> None:
+                 six_dof: bool = False, planar: bool | None = None) -> None:
         """`six_dof`: fly the 6-DoF aircraft with its lateral aerodynamics on, and give the
         state's quaternion of the full attitude. Otherwise (MXS-v0) the lateral aerodynamics
         are switched off, so the aircraft flies exactly as the longitudinal-only build, in
         turbulence too, and the quaternion is built from the continuous longitudinal pitch.
-        `planar`: every frame, move the air sideways with the aircraft through JSBSim's east
-        gust input, so it never sideslips: the longitudinal model's own assumption. Without
-        it the longitudinal aircraft, which has no lateral aerodynamics to hold its heading,
-        sideslips in turbulence, the wind-axis drag then pushes sideways ahead of the centre
-        of mass and it yaws away within seconds (docs/AUTOPILOT.md). The turbulence's
-        longitudinal components are JSBSim's unchanged. The missions and the autopilot's
-        measurements fly planar; off by default, so every other flight is unchanged."""
+        `planar` (default: on for the longitudinal aircraft, off for the 6-DoF one): in
+        turbulence, every frame, move the air sideways with the aircraft through JSBSim's east
+        gust input, so it never sideslips: the longitudinal model's own assumption, as it has
+        no lateral aerodynamics to hold its heading. Without it JSBSim's Dryden and Tustin
+        turbulence, whose side component the longitudinal aircraft cannot answer, sideslips
+        it, the wind-axis drag then pushes sideways ahead of the centre of mass and it yaws
+        out of its plane within seconds (docs/AUTOPILOT.md). The turbulence's longitudinal
+        components are JSBSim's unchanged. Steady wind and gusts are in the vertical plane
+        already, so calm and steady-wind flights are the same either way."""
         _silence()
         self.six_dof = bool(six_dof)
-        self.planar = bool(planar)
+        self.planar = (not self.six_dof) if planar is None else bool(planar)
         self._quat = (0.0, 0.0, 0.0, 1.0)
         self.root = Path(root) if root is not None else jsbsim_root()
         if not (self.root / "aircraft" / aircraft / f"{aircraft}.xml").is_file():
@@ -347,7 +349,7 @@ class Simulator:
     def step(self) -> list[float]:
         """Advance one control step with the controls held; return the 13-state."""
         run = self.fdm.run
-        if self.planar:
+        if self.planar and self.wind.turbulence is not None:
             fdm, g = self.fdm, self._get
             for _ in range(self.frames_per_step):
                 if self._gust_at is not None:
