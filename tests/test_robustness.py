@@ -277,3 +277,25 @@ def test_the_table_flies_best_per_run_and_judges_the_bar(
     assert main([*TABLE, "--name", "m", "--group", "g", str(run), "--bar", *common]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no level 'turbulence light'" in err
+
+
+def test_a_ladder_flown_by_an_earlier_simulator_revision_is_flown_again(
+        run: Path, ladder: Path, flown: tuple[dict, str], tmp_path: Path) -> None:
+    from jsbsim_mxs.evaluation import robustness
+    from jsbsim_mxs.flight.sim import FLIGHTS_REVISION
+    from jsbsim_mxs.reports import robustness_table
+
+    other = tmp_path / "G"
+    shutil.copytree(run, other, ignore=shutil.ignore_patterns("tb"))
+    path = other / "robustness" / "robustness.json"
+    stale = json.loads(path.read_text())
+    assert stale["flights_revision"] == FLIGHTS_REVISION
+    stale["flights_revision"] = FLIGHTS_REVISION - 1
+    stale["levels"][0]["manoeuvres"]["hover"]["success_rate"] = -1.0  # a marker a re-fly removes
+    path.write_text(json.dumps(stale))
+    levels = robustness.load_levels(str(ladder))
+    calls: list[list[str]] = []
+    got = robustness_table.load_or_fly(other, levels, EPISODES, SEED, str(ladder),
+                                       cli=lambda a: calls.append(a) or main(a))
+    assert len(calls) == 1 and got["flights_revision"] == FLIGHTS_REVISION
+    assert got["levels"] == flown[0]["levels"]

@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 
 from ..envs.options import BY_NAME, LADDER_KEYS
+from ..flight.sim import FLIGHTS_REVISION
 from ..training import runs
 
 DATA = Path(__file__).resolve().parent.parent / "data"
@@ -288,6 +289,7 @@ def run_ladder(run: str | os.PathLike[str], levels: Sequence[Level] = DEFAULT_LA
     finally:
         bar.close()
     result = {"run": run.resolve().name, "model": name, "deterministic": True,
+              "flights_revision": FLIGHTS_REVISION,
               "episodes": episodes, "seeds": [seeds[0], seeds[-1]], "levels_source": source,
               "manoeuvres": list(manoeuvres), "levels": out_levels}
     return result, flown

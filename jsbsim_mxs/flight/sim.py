@@ -55,6 +55,11 @@ _READ = {
 _WIND_IN = ("atmosphere/gust-north-fps", "atmosphere/gust-down-fps")
 _COSINE = "atmosphere/cosine-gust/"
 _EAST_GUST, _SIDE_AIR = "atmosphere/gust-east-fps", "velocities/v-aero-fps"
+
+# Which flights this simulator flies: raised whenever a change alters a trajectory on purpose
+# (tests/test_flights_stable.py records them), so results cached from an earlier revision
+# (a run's robustness.json) are flown again rather than reused. 2: MXS-v0 planar in turbulence.
+FLIGHTS_REVISION = 2
 _TURB = ("atmosphere/turb-type", "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
          "atmosphere/turbulence/milspec/severity")
 _GUST_FRAME_NED = 3  # FGWinds::gfLocal

@@ -37,6 +37,7 @@ from typing import Any
 
 from ..evaluation import robustness
 from ..files import between_markers, write_atomic
+from ..flight.sim import FLIGHTS_REVISION
 from ..plots.robustness_plots import plot_comparison
 from ..training import runs as run_folders
 
@@ -48,7 +49,9 @@ class ToolError(Exception):
 def _matches(result: Any, levels: tuple[robustness.Level, ...], episodes: int,
              seed: int) -> bool:
     try:
-        return (result["episodes"] == episodes and result["seeds"][0] == seed
+        # A ladder flown by an earlier simulator revision is stale: fly it again.
+        return (isinstance(result, dict) and result.get("flights_revision") == FLIGHTS_REVISION
+                and result["episodes"] == episodes and result["seeds"][0] == seed
                 and [{k: v for k, v in lv.items() if k != "manoeuvres"}
                      for lv in result["levels"]] == [lv.to_json() for lv in levels])
     except (KeyError, TypeError, IndexError):
