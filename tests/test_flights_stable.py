@@ -37,7 +37,7 @@ GOLDEN = Path(__file__).resolve().parent / "data" / "flights_stable.json"
 # roll. A fixed list, so a new preset does not change this test (add it with its golden value).
 PRESETS = ("A", "A-recipe", "A-robust", "A-wind", "B", "B-recipe", "C", "C-moderate",
            "C-recipe", "C-robust", "C-wind", "D", "D-recipe", "E", "E-fast", "E-robust",
-           "E-wind", "F", "F-recipe", "G", "G-recipe", "roll")
+           "E-wind", "F", "F-recipe", "G", "G-recipe", "roll", "roll-recipe")
 # Env configs no preset flies, for the options the presets leave at their defaults.
 EXTRA_ENVS: dict[str, dict[str, Any]] = {
     "trim18-actuator": {"manoeuvre": "climb", "start": "trim", "airspeed": 18.0,

@@ -332,6 +332,24 @@ jsbsim_mxs/RunRoll-v0:  # Roll: an aileron roll through 360 degrees inside a 10 
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
 
+jsbsim_mxs/RunRoll-recipe-v0:  # Roll recipe: the aileron roll with gSDE exploration and squashed actions
+  n_envs: 1
+  n_timesteps: 300000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 2048
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  use_sde: True
+  sde_sample_freq: 4
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, log_std_init=-2.0, squash_output=True)"
+
 # Not expressible in rl-zoo3 (train them with jsbsim-mxs train --preset NAME):
 #   jsbsim_mxs/RunF-recipe-v0: policy.critic = 'per_manoeuvre', policy.actor = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
 #   jsbsim_mxs/RunG-recipe-v0: policy.critic = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
