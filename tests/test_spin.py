@@ -83,6 +83,23 @@ def _state(**kw: float) -> StepState:
     return StepState(**{**base, **kw})
 
 
+def test_spin_recovery_pays_the_progress_towards_level_flight() -> None:
+    m = make_manoeuvre("spin_recovery")
+    m.reset()
+    spin = _state(phi=2.0, pitch_euler=-1.0, p=3.0, q=1.0, r=2.0, airspeed=7.0)
+    half = _state(phi=0.5, pitch_euler=-0.3, p=1.0, airspeed=12.0)
+    # D = mean(min(|omega|/pi, 1), min(max|angle| / (pi/2), 1), min(excess / 5, 1))
+    d_spin = (1.0 + 1.0 + 2.0 / 5.0) / 3.0
+    d_half = (1.0 / math.pi + 0.5 / (math.pi / 2) + 0.0) / 3.0
+    assert m.distance(spin) == pytest.approx(d_spin) and m.distance(half) == pytest.approx(d_half)
+    assert m.step(spin).reward == 0.0  # nothing before the first step
+    assert m.step(half).reward == pytest.approx(50.0 * (d_spin - d_half))
+    # Going back takes it back: the sum over a path is w_level (D_first - D_last).
+    assert m.step(spin).reward == pytest.approx(-50.0 * (d_spin - d_half))
+    total = sum(m.step(x).reward for x in (half, spin, half))
+    assert total == pytest.approx(50.0 * (d_spin - d_half))
+
+
 def test_spin_recovery_rewards_level_flight_held_and_fails_below_the_floor() -> None:
     m = make_manoeuvre("spin_recovery")
     m.reset()

@@ -40,10 +40,22 @@ spin_recovery
        body rate within ``rate_max`` and the airspeed within ``airspeed_range``; after
        ``hold_steps`` level steps in a row it ends with ``R = 100 + 100 (1 - max(z, 0) /
        z_floor)`` (reason ``recovered``, the success: less height lost pays more);
-    3. otherwise ``R = 0``.
+    3. otherwise pays the step's progress towards level flight, ``R = w_level (D_{n-1} - D_n)``,
+       with ``D`` the distance from level flight in 0..1: the mean of the rotation
+       ``min(|omega| / pi, 1)`` (body rates, rad/s), the attitude ``min(max(|phi|,
+       |theta_euler|) / (pi/2), 1)`` and the airspeed outside ``airspeed_range``
+       ``min(excess / 5 m/s, 1)`` (0 on the first step). Over an episode these add up to
+       ``w_level (D_1 - D_end)``: a potential-based shaping like the roll's, which cannot be
+       farmed and changes which recovery is best only through where the episode ends.
 
     Defaults: ``z_floor`` 60 m, ``level_deg`` 20, ``rate_max`` 0.5 rad/s, ``airspeed_range``
-    9..25 m/s, ``hold_steps`` 20 (0.2 s). Episodes are cut at the env's 1000 steps (10 s).
+    9..25 m/s, ``hold_steps`` 20 (0.2 s), ``w_level`` 50. Episodes are cut at the env's 1000
+    steps (10 s).
+
+    Why the per-step term: with ``R = 0`` until the end, PPO (the roll's settings, 300k steps)
+    never once recovered in training (513 episodes: 495 ``floor``, the rest cut at 10 s): from a
+    spin, random surfaces never hold level flight for 0.2 s, so nothing tells the agent which
+    way is level.
 
 Positions are ground-relative metres from the start (x north, y east, z down), like the
 published manoeuvres' confined space.
@@ -112,6 +124,7 @@ class Roll(Manoeuvre):
 @dataclass
 class _Held:
     steps: int = 0
+    distance: float | None = None
 
 
 @_register_builtin
@@ -126,6 +139,7 @@ class SpinRecovery(Manoeuvre):
     rate_max: float = param(0.5, gt=0, doc="every body rate within this, rad/s")
     airspeed_range: tuple[float, float] = param((9.0, 25.0), doc="airspeed within, m/s")
     hold_steps: int = param(20, gt=0, doc="level for this many steps in a row")
+    w_level: float = param(50.0, ge=0, doc="weight of the progress towards level flight")
     _mem: _Held = field(default_factory=_Held, init=False, repr=False, compare=False)
 
     def check(self) -> None:
@@ -136,8 +150,20 @@ class SpinRecovery(Manoeuvre):
 
     def reset(self) -> None:
         self._mem.steps = 0
+        self._mem.distance = None
+
+    def distance(self, s: StepState) -> float:
+        """How far `s` is from level flight, 0..1 (the shaping's potential, see the module)."""
+        rate = min(math.sqrt(s.p * s.p + s.q * s.q + s.r * s.r) / math.pi, 1.0)
+        attitude = min(max(abs(s.phi), abs(s.pitch_euler)) / (math.pi / 2), 1.0)
+        lo, hi = self.airspeed_range
+        speed = min(max(lo - s.airspeed, s.airspeed - hi, 0.0) / 5.0, 1.0)
+        return (rate + attitude + speed) / 3.0
 
     def step(self, s: StepState) -> Outcome:
+        before, now = self._mem.distance, self.distance(s)
+        self._mem.distance = now
+        progress = 0.0 if before is None else self.w_level * (before - now)
         if s.z > self.z_floor:
             return Outcome(-100.0, True, "floor", {"end": -100.0, "lost": s.z})
         limit = math.radians(self.level_deg)
@@ -149,4 +175,4 @@ class SpinRecovery(Manoeuvre):
         if self._mem.steps >= self.hold_steps:
             r = 100.0 + 100.0 * (1.0 - max(s.z, 0.0) / self.z_floor)
             return Outcome(r, True, "recovered", {"end": r, "lost": s.z}, success=True)
-        return Outcome(0.0, False, None, {"end": 0.0, "lost": s.z})
+        return Outcome(progress, False, None, {"end": 0.0, "lost": s.z, "progress": progress})
