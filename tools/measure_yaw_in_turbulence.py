@@ -1,13 +1,15 @@
 """How far the longitudinal aircraft (MXS-v0) turns out of its plane in turbulence.
 
-MXS-v0 has no lateral aerodynamics, so nothing holds its heading: JSBSim's Dryden turbulence
-has side and yaw components, and a shipped controller flown in it sideslips and yaws. For a
+MXS-v0 has no lateral aerodynamics, so nothing holds its heading, while JSBSim's Dryden
+turbulence has side and yaw components. By default it flies planar in turbulence
+(`Simulator(planar=True)`: the air moves sideways with it, so it cannot sideslip); `--free`
+flies it as it did before that default (FLIGHTS_REVISION 1), sideslipping and yawing. For a
 shipped controller, 20 seeded episodes at a Dryden severity (30 m) from its own start, the
 largest heading change and |sideslip| of each; the medians and maxima are printed. Near a
-vertical attitude (the hover) heading and sideslip are ill-defined, so read those with care.
-Usage:
+vertical attitude (the hover, or a pitch through 90 deg) heading and sideslip are ill-defined
+(the Euler heading flips by 180 deg), so read those with care. Usage:
 
-    python tools/measure_yaw_in_turbulence.py C-recipe moderate [--episodes 20]
+    python tools/measure_yaw_in_turbulence.py C-recipe moderate [--episodes 20] [--free]
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ def main() -> int:
     ap.add_argument("name", help="a shipped controller (jsbsim-mxs pretrained)")
     ap.add_argument("severity", choices=["light", "moderate", "severe"])
     ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("--free", action="store_true",
+                    help="not planar: let the side gusts sideslip and yaw it (the old flights)")
     args = ap.parse_args()
     policy = load_pretrained(args.name)
     cfg = load_config(PRETRAINED_DIR / args.name / "config.toml")
@@ -34,6 +38,7 @@ def main() -> int:
     kwargs["wind"] = {"turbulence": {"model": "dryden", "severity": args.severity,
                                      "height": 30.0}}
     env = cfg.env_class()(**kwargs)
+    env.sim.planar = not args.free
     rows = []
     for seed in range(args.episodes):
         obs, _ = env.reset(seed=seed)
@@ -47,7 +52,8 @@ def main() -> int:
                 break
         rows.append((steps, turn, beta, info["success"]))
     a = np.array(rows, float)
-    print(f"{args.name}, {args.severity} turbulence, {args.episodes} episodes: steps median "
+    how = "free (not planar)" if args.free else "planar"
+    print(f"{args.name}, {args.severity} turbulence, {how}, {args.episodes} episodes: steps median "
           f"{np.median(a[:, 0]):.0f}; heading change median {np.median(a[:, 1]):.1f} deg, max "
           f"{a[:, 1].max():.1f}; |sideslip| median {np.median(a[:, 2]):.1f} deg, max "
           f"{a[:, 2].max():.1f}; success {a[:, 3].mean():.0%}")

@@ -5,8 +5,11 @@ Starts: the developed moderate spin at random moments and directions
 off, ailerons neutral, full opposite rudder and elevator forward, then centred rudder, a timed
 pull and the trim). Its timings were chosen on seed 0's starts; measure on others. Prints per
 episode: when the rotation stopped (every body rate below 0.5 rad/s) and the height lost then,
-how the episode ended, the bank, pitch and height lost at the end.
-Usage: python tools/spin_recovery_baseline.py [--episodes 20] [--seed 1]
+how the episode ended, the bank, pitch and height lost at the end. With `--run RUN` (one or
+more trained spin_recovery runs; `--best` for best_model.zip) each run's deterministic policy
+flies the same starts instead, and its recoveries and median height lost are printed beside
+the baseline's.
+Usage: python tools/spin_recovery_baseline.py [--episodes 20] [--seed 1] [--run RUN ...] [--best]
 """
 
 from __future__ import annotations
@@ -20,13 +23,15 @@ from jsbsim_mxs.envs.env6 import MXS6Env
 from jsbsim_mxs.flight.spin import spin_starts, standard_recovery
 
 
-def fly(env: MXS6Env, start: dict[str, float], seed: int) -> dict[str, object]:
-    _, info = env.reset(seed=seed, options={"state": start})
+def fly(env: MXS6Env, start: dict[str, float], seed: int, policy=None) -> dict[str, object]:
+    """One episode from `start`: the standard recovery, or `policy` (obs -> action) if given."""
+    obs, info = env.reset(seed=seed, options={"state": start})
     direction = math.copysign(1.0, start["r"])
     t, done, stopped = 0.0, False, None
     while not done:
-        action = standard_recovery(t, direction, info["elevator"])
-        _, _, terminated, truncated, info = env.step(action)
+        action = (standard_recovery(t, direction, info["elevator"]) if policy is None
+                  else policy(obs))
+        obs, _, terminated, truncated, info = env.step(action)
         t += 0.01
         done = terminated or truncated
         s = env.sim.state()
@@ -40,14 +45,44 @@ def fly(env: MXS6Env, start: dict[str, float], seed: int) -> dict[str, object]:
             "pitch_deg": math.degrees(env.sim.fdm["attitude/theta-rad"])}
 
 
+def _summary(rows: list[dict[str, object]]) -> str:
+    ok = [r["lost_m"] for r in rows if r["success"]]
+    return (f"recovered (level test met): {len(ok)} of {len(rows)}"
+            + (f", median height lost {np.median(ok):.1f} m" if ok else ""))
+
+
+def _policy(run: str, best: bool):
+    """The deterministic action of a trained run, and its env (MXS6-v0, spin_recovery)."""
+    from pathlib import Path
+
+    from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
+    from jsbsim_mxs.training import runs
+
+    cfg = runs.load_config(Path(run))
+    if cfg.env.get("manoeuvre") != "spin_recovery":
+        raise SystemExit(f"{run}: not a spin_recovery run")
+    policy = DeterministicPolicy(runs.load_model(Path(run), runs.BEST_MODEL if best
+                                                 else runs.MODEL))
+    return (lambda obs: policy.actions(np.asarray(obs)[None, :])[0]), cfg.make_env()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--run", nargs="+", default=[], help="trained spin_recovery runs to fly")
+    ap.add_argument("--best", action="store_true", help="their best_model.zip")
     args = ap.parse_args()
+    starts = spin_starts(args.episodes, args.seed)
     env = MXS6Env(manoeuvre="spin_recovery")
-    rows = [fly(env, st, args.seed + k)
-            for k, st in enumerate(spin_starts(args.episodes, args.seed))]
+    rows = [fly(env, st, args.seed + k) for k, st in enumerate(starts)]
+    if args.run:
+        print(f"baseline (standard recovery): {_summary(rows)}")
+        for run in args.run:
+            policy, run_env = _policy(run, args.best)
+            flown = [fly(run_env, st, args.seed + k, policy) for k, st in enumerate(starts)]
+            print(f"{run}: {_summary(flown)}")
+        return
     print(f"{'ep':>3} {'end':>10} {'ok':>3} {'at s':>5} {'stop s':>7} {'lost@stop':>9} "
           f"{'bank':>6} {'pitch':>6} {'lost m':>7}")
     for k, r in enumerate(rows):
@@ -56,9 +91,7 @@ def main() -> None:
               f"{r['pitch_deg']:6.0f} {r['lost_m']:7.1f}")
     stop = np.array([r["stopped_s"] for r in rows])
     at = np.array([r["lost_at_stop_m"] for r in rows])
-    ok = [r["lost_m"] for r in rows if r["success"]]
-    print(f"\nrecovered (level test met): {len(ok)} of {len(rows)}"
-          + (f", median height lost {np.median(ok):.1f} m" if ok else ""))
+    print(f"\n{_summary(rows)}")
     print(f"rotation stopped in {np.sum(np.isfinite(stop))} of {len(rows)}: median "
           f"{np.nanmedian(stop):.2f} s, {np.nanmedian(at):.1f} m lost by then")
 

@@ -230,7 +230,8 @@ OPTIONS: tuple[Option, ...] = (
     Option("actuator", False, "physics", "route the elevator through the servo model (lag "
            "and rate limit)", "true or false", _flag, bool, optional=True),
     Option("wind", {}, "disturbance", "steady wind, 1-cosine gust and MIL-spec turbulence in "
-           "every episode (jsbsim_mxs.aero.wind)", "a wind spec table (see jsbsim_mxs.aero.wind)",
+           "every episode (jsbsim_mxs.aero.wind); MXS-v0 flies turbulence planar (no "
+           "sideslip)", "a wind spec table (see jsbsim_mxs.aero.wind)",
            lambda v: isinstance(v, dict), lambda v: parse_wind(v, "env.wind").to_spec(),
            optional=True),
     Option("wind_randomisation", {}, "disturbance", "ranges a new wind is drawn from at "
