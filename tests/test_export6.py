@@ -1,8 +1,9 @@
 """A 6-DoF (MXS6-v0) run exports: its 4-action controller in every form is the SB3 controller.
 
-A roll run is trained for 2048 steps through the real CLI, exported, and each form (numpy, ONNX,
-the C network) compared with SB3's deterministic actions on flown and random observations, and
-flown through a whole episode of the roll.
+A roll run (`roll`, and `roll-recipe`: gSDE with tanh-squashed actions) is trained for 2048 steps
+through the real CLI, exported, and each form (numpy, ONNX, the C network, and the ladder's
+batched numpy policy) compared with SB3's deterministic actions on flown and random
+observations, and flown through a whole episode of the roll.
 """
 
 from __future__ import annotations
@@ -19,16 +20,17 @@ from jsbsim_mxs.cli import main
 from jsbsim_mxs.deploy.export import observation_layout, random_observations
 from jsbsim_mxs.envs.episodes import fly_episode
 from jsbsim_mxs.evaluation.evaluate import load_model
+from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
 from jsbsim_mxs.policy import load_policy
 from jsbsim_mxs.training.train import load_run_config
 
 CC_FLAGS = ["-O2", "-std=c99", "-shared", "-fPIC", "-Wall", "-Wextra", "-pedantic", "-Werror"]
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("runs") / "roll"
-    assert main(["train", "--preset", "roll", "--steps", "2048", "--seed", "1", "--out",
+@pytest.fixture(scope="module", params=["roll", "roll-recipe"])
+def run(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("runs") / request.param
+    assert main(["train", "--preset", request.param, "--steps", "2048", "--seed", "1", "--out",
                  str(out), "--no-progress", "--no-eval"]) == 0
     return out
 
@@ -77,10 +79,16 @@ def test_every_form_gives_sb3_actions(run: Path, policies: dict) -> None:
     assert np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-6) and np.abs(q[:, 0]).max() > 0.5
     reference, _ = model.predict(obs, deterministic=True)
     assert reference.shape == (len(obs), 4)
+    squashed = load_run_config(run).policy.get("squash_output", False)
+    spec = json.loads((policies["folder"] / "policy.json").read_text())
+    assert ("tanh" in spec["network"]["output"]) == squashed
     for backend in ("numpy", "onnxruntime", "c"):
         err = float(np.abs(policies[backend].act(obs) - reference).max())
         print(f"\nroll {backend}: largest |action - SB3| {err:.1e} over {len(obs)} observations")
         assert err <= 1e-5, backend
+    lockstep = DeterministicPolicy(model)
+    assert lockstep.squashed == squashed
+    assert float(np.abs(lockstep.actions(obs) - reference).max()) <= 1e-5
 
 
 def test_every_form_flies_the_same_roll(run: Path, policies: dict) -> None:

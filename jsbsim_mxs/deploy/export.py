@@ -277,11 +277,12 @@ def load_actor(run: Path, name: str = MODEL) -> Actor:
     if not all(e is None or isinstance(e, FlattenExtractor) for e in extractors):
         raise ExportError(f"{where}: only MLP policies (a flat observation) can be exported")
     if algorithm in ("PPO", "A2C"):
-        if policy.squash_output:
-            raise ExportError(f"{where}: gSDE with squash_output is not handled")
         extractor = policy.mlp_extractor
         hidden, activation = _dense_layers(extractor.policy_net, where)
-        linears, output = [*hidden, policy.action_net], "clamp"
+        # gSDE with squash_output: the deterministic action is tanh of the mean, rescaled to
+        # the action box (SB3's unscale_action), as SAC's; otherwise the mean, clamped.
+        output = "tanh" if policy.squash_output else "clamp"
+        linears = [*hidden, policy.action_net]
         if getattr(extractor, "actor_heads", False):
             from ..training.critics import GatedActor  # heavy: torch
 
@@ -289,6 +290,8 @@ def load_actor(run: Path, name: str = MODEL) -> Actor:
             body = GatedActor(extractor.policy_net, policy.action_net, heads)
         else:
             body = torch.nn.Sequential(extractor.policy_net, policy.action_net)
+        if policy.squash_output:
+            body = torch.nn.Sequential(body, torch.nn.Tanh())
     elif algorithm == "SAC":
         actor = policy.actor
         if actor.use_sde:

@@ -45,10 +45,9 @@ def _actor(policy: Any) -> tuple[list[Any], Any, bool, Any]:
     from torch import nn
 
     if isinstance(policy, ActorCriticPolicy):
-        if policy.squash_output:
-            raise PolicyError(f"{type(policy).__name__}: squash_output is not supported")
-        return (list(policy.mlp_extractor.policy_net), policy.action_net, False,
-                policy.pi_features_extractor)
+        # squash_output (with gSDE): the deterministic action is tanh of the mean, rescaled
+        return (list(policy.mlp_extractor.policy_net), policy.action_net,
+                bool(policy.squash_output), policy.pi_features_extractor)
     if isinstance(policy, SACPolicy):
         actor = policy.actor
         if actor.use_sde:
