@@ -238,44 +238,13 @@ def _load_vecnormalize(run: Path, n_obs: int, name: str = MODEL) -> Any:
     return vn
 
 
-def load_actor(run: Path, name: str = MODEL) -> Actor:
-    """Load the run's model `name` (model.zip, or best_model.zip) and take its deterministic
-    actor apart; ExportError if it can't."""
+def _actor_parts(policy: Any, algorithm: str, where: str) -> tuple[list[Any], str | None, str,
+                                                                  Any, int]:
+    """(linear layers, hidden activation, output "clamp" or "tanh", torch body, heads) of an
+    SB3 policy's deterministic actor; heads > 1 only for PPO's output layer per manoeuvre."""
     import torch  # heavy
 
-    path = run / name
-    if not run.is_dir():
-        raise ExportError(f"{run}: no such run folder")
-    if not path.is_file():
-        hint = ("is the run finished?" if name == MODEL else
-                "trained without evaluations during training?" if name == BEST_MODEL else
-                "no such file")
-        raise ExportError(f"{path}: no trained model ({hint})")
-    algorithm, cls = _algorithm(path)
-    heads = 1  # >1 only for PPO's output layer per manoeuvre
-    # heavy
-    import stable_baselines3 as sb3
-    from stable_baselines3.common.torch_layers import FlattenExtractor
-
-    try:
-        model = getattr(sb3, algorithm).load(path, device="cpu")
-    except Exception as exc:  # a zip that parses but does not load is corrupt, whatever broke
-        raise ExportError(f"{path}: not a readable {algorithm} model ({type(exc).__name__})"
-                          ) from None
-
-    obs_space, act_space = model.observation_space, model.action_space
-    if not (isinstance(obs_space, gym.spaces.Box) and len(obs_space.shape) == 1
-            and isinstance(act_space, gym.spaces.Box) and act_space.shape in ((2,), (4,))):
-        raise ExportError(f"{path}: expects {obs_space} -> {act_space}, not the MXS envs' "
-                          "vector observation and 2 actions (4 in 6-DoF)")
-    policy = model.policy
-    where = f"{path} ({algorithm} {cls})"
-    extractors = [getattr(policy, n, None) for n in ("features_extractor",
-                                                     "pi_features_extractor")]
-    if algorithm in ("SAC", "TD3"):
-        extractors = [policy.actor.features_extractor]
-    if not all(e is None or isinstance(e, FlattenExtractor) for e in extractors):
-        raise ExportError(f"{where}: only MLP policies (a flat observation) can be exported")
+    heads = 1
     if algorithm in ("PPO", "A2C"):
         extractor = policy.mlp_extractor
         hidden, activation = _dense_layers(extractor.policy_net, where)
@@ -305,6 +274,47 @@ def load_actor(run: Path, name: str = MODEL) -> Actor:
             raise ExportError(f"{where}: the actor does not end in tanh")
         linears, activation = _dense_layers(mods[:-1], where)
         output, body = "tanh", policy.actor.mu
+    return linears, activation, output, body, heads
+
+
+def load_actor(run: Path, name: str = MODEL) -> Actor:
+    """Load the run's model `name` (model.zip, or best_model.zip) and take its deterministic
+    actor apart; ExportError if it can't."""
+    import torch  # heavy
+
+    path = run / name
+    if not run.is_dir():
+        raise ExportError(f"{run}: no such run folder")
+    if not path.is_file():
+        hint = ("is the run finished?" if name == MODEL else
+                "trained without evaluations during training?" if name == BEST_MODEL else
+                "no such file")
+        raise ExportError(f"{path}: no trained model ({hint})")
+    algorithm, cls = _algorithm(path)
+    # heavy
+    import stable_baselines3 as sb3
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    try:
+        model = getattr(sb3, algorithm).load(path, device="cpu")
+    except Exception as exc:  # a zip that parses but does not load is corrupt, whatever broke
+        raise ExportError(f"{path}: not a readable {algorithm} model ({type(exc).__name__})"
+                          ) from None
+
+    obs_space, act_space = model.observation_space, model.action_space
+    if not (isinstance(obs_space, gym.spaces.Box) and len(obs_space.shape) == 1
+            and isinstance(act_space, gym.spaces.Box) and act_space.shape in ((2,), (4,))):
+        raise ExportError(f"{path}: expects {obs_space} -> {act_space}, not the MXS envs' "
+                          "vector observation and 2 actions (4 in 6-DoF)")
+    policy = model.policy
+    where = f"{path} ({algorithm} {cls})"
+    extractors = [getattr(policy, n, None) for n in ("features_extractor",
+                                                     "pi_features_extractor")]
+    if algorithm in ("SAC", "TD3"):
+        extractors = [policy.actor.features_extractor]
+    if not all(e is None or isinstance(e, FlattenExtractor) for e in extractors):
+        raise ExportError(f"{where}: only MLP policies (a flat observation) can be exported")
+    linears, activation, output, body, heads = _actor_parts(policy, algorithm, where)
     if not all(isinstance(m, torch.nn.Linear) for m in linears[-1:]):
         raise ExportError(f"{where}: the actor does not end in a Linear layer")
     weights = [m.weight.detach().cpu().numpy().astype(np.float32) for m in linears]
