@@ -180,3 +180,47 @@ def test_link_flies_the_best_model_with_best(tmp_path: Path,
     assert main(["link", str(out), "--best"]) == 2
     err = capsys.readouterr().err
     assert "best_model.zip" in err and "Traceback" not in err
+
+
+def test_init_from_starts_with_the_source_policy(climb_run: Path, tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture) -> None:
+    import hashlib
+
+    import numpy as np
+
+    from jsbsim_mxs.training import runs, warmstart
+    from jsbsim_mxs.training.algorithms import build_model
+    from jsbsim_mxs.training.config import load_preset
+    from jsbsim_mxs.training.train import make_vec_env, normalized_env
+
+    # The new model, built as `train` builds it, flies the source's weights exactly.
+    cfg = load_preset("E").with_overrides({"train.init_from": str(climb_run / "model.zip"),
+                                           "ppo.n_steps": 512})
+    source = warmstart.check(cfg)
+    assert source["sha256"] == hashlib.sha256((climb_run / "model.zip").read_bytes()).hexdigest()
+    venv = normalized_env(cfg, make_vec_env(cfg, 3))
+    model = build_model(cfg.algo, venv, cfg.algo_kwargs(), seed=3, tensorboard_log=None)
+    theirs = runs.load_model(climb_run).policy.state_dict()
+    assert any(not np.array_equal(v.numpy(), theirs[k].numpy())
+               for k, v in model.policy.state_dict().items())  # a fresh model differs ...
+    warmstart.apply(model, venv, source)
+    assert all(np.array_equal(v.numpy(), theirs[k].numpy())
+               for k, v in model.policy.state_dict().items())  # ... until it starts from it
+    # Through the CLI: trains, records the source; a run folder names its model.zip.
+    out = tmp_path / "fine"
+    assert main(["train", "--preset", "E", "--steps", "512", "--set", "ppo.n_steps=512",
+                 "--set", f"train.init_from={climb_run}", "--out", str(out), "--no-progress",
+                 "--no-eval"]) == 0
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["init_from"] == source and 'init_from = "' in (out / "config.toml").read_text()
+    capsys.readouterr()
+    # Another network, or no such file: one line naming what differs, nothing written.
+    for setting, words in ((["--width", "32"], "policy"),
+                           (["--set", f"train.init_from={tmp_path / 'nope'}"], "no such model")):
+        bad = tmp_path / f"bad{len(words)}"
+        args = ["train", "--preset", "E", "--steps", "512", "--set",
+                f"train.init_from={climb_run}", *setting, "--out", str(bad), "--no-progress"]
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert words in err and "Traceback" not in err and err.count("\n") == 1, err
+        assert not bad.exists()

@@ -142,7 +142,8 @@ class RunConfig:
                 items = [(k, v) for k, v in values.items()
                          if (k, v) not in (("algo", "PPO"), ("lr_schedule", "constant"),
                                            ("advantage_norm", "minibatch"),
-                                           ("reward_scale", ()), ("reproducible", True))]
+                                           ("reward_scale", ()), ("reproducible", True),
+                                           ("init_from", ""))]
             else:
                 items = values.items()
             if table == "ppo":  # the published keys, then any others in name order

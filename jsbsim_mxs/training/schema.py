@@ -179,6 +179,10 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         # The same float operations on every x86 CPU (ATen default kernels, MKL COMPATIBLE;
         # jsbsim_mxs.training.kernels); false: the machine's fastest. Written only when false
         "reproducible": (True, _BOOL),
+        # Start from another run's weights (a curriculum or fine-tune;
+        # jsbsim_mxs.training.warmstart): a run folder or a model file in one; written only when set
+        "init_from": ("", _Rule("a trained run folder or a model file in one, '' for none",
+                                lambda v: isinstance(v, str), str)),
     },
     "normalize": {  # SB3 VecNormalize; written only when obs or reward is on
         "obs": (False, _BOOL),

@@ -47,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from ..files import make_folder, write_atomic
-from . import kernels, normalize, rewardscale, runs
+from . import kernels, normalize, rewardscale, runs, warmstart
 from .algorithms import OFF_POLICY, build_model, model_class
 from .config import MAX_TIMESTEPS, RunConfig
 from .runs import RunError
@@ -255,6 +255,7 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
     from ..aero.fits import load_fits
 
     seed = int(cfg.train["seed"])
+    source = warmstart.check(cfg)  # before anything is written
     created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -275,6 +276,7 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
             "status": "running", "timesteps_done": 0, "wall_time_s": 0.0, "steps_per_s": None,
             "best": None, "last_checkpoint": None, "pid": os.getpid(),
             "host": socket.gethostname(), "heartbeat": now(),
+            **({"init_from": source} if source is not None else {}),
             "sessions": [_session_entry(argv, 0, None)]}
         write_atomic(out / runs.CONFIG, cfg.to_toml())
         runs.write_metadata(out, meta)
@@ -284,6 +286,11 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
             venv = normalized_env(cfg, make_vec_env(cfg, seed, out / runs.MONITOR))
             model = build_model(cfg.algo, venv, cfg.algo_kwargs(), seed=seed,
                                 tensorboard_log=str(out / runs.TB))
+            if source is not None:
+                warmstart.apply(model, venv, source)
+        except RunError:
+            _undo_new_folder(out, created)
+            raise
         except Exception as exc:
             # Nothing trained: leave the folder as it was (absent or empty), and say which
             # setting the trainer refused (SB3 checks some values only in its constructor).
