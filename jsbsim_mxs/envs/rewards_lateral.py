@@ -53,7 +53,7 @@ spin_recovery
     steps (10 s).
 
     Why the per-step term: with ``R = 0`` until the end, PPO (the roll's settings, 300k steps)
-    never once recovered in training (513 episodes: 495 ``floor``, the rest cut at 10 s): from a
+    never once recovered in training (513 episodes: 449 ``floor``, the other 64 cut at 10 s): from a
     spin, random surfaces never hold level flight for 0.2 s, so nothing tells the agent which
     way is level.
 
