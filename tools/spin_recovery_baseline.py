@@ -63,7 +63,7 @@ def _policy(run: str, best: bool):
         raise SystemExit(f"{run}: not a spin_recovery run")
     policy = DeterministicPolicy(runs.load_model(Path(run), runs.BEST_MODEL if best
                                                  else runs.MODEL))
-    return (lambda obs: policy.actions(np.asarray(obs)[None, :])[0]), cfg.make_env()
+    return (lambda obs: policy.predict(obs)[0]), cfg.make_env()
 
 
 def main() -> None:
@@ -78,8 +78,13 @@ def main() -> None:
     rows = [fly(env, st, args.seed + k) for k, st in enumerate(starts)]
     if args.run:
         print(f"baseline (standard recovery): {_summary(rows)}")
+        from jsbsim_mxs.training.runs import RunError
+
         for run in args.run:
-            policy, run_env = _policy(run, args.best)
+            try:
+                policy, run_env = _policy(run, args.best)
+            except RunError as exc:
+                raise SystemExit(f"spin_recovery_baseline: {exc}") from None
             flown = [fly(run_env, st, args.seed + k, policy) for k, st in enumerate(starts)]
             print(f"{run}: {_summary(flown)}")
         return

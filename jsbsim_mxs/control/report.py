@@ -79,8 +79,8 @@ def tracking(sim: Simulator, schedule: Schedule, level: str, episodes: int,
              seconds: float = 30.0, airspeed: float = 15.0) -> dict[str, float]:
     """Airspeed and altitude hold in one of the ladder's turbulence levels: the RMS and the
     largest error over `episodes` seeded flights of `seconds` each, engaged at trim, seeds
-    1..episodes (JSBSim maps turbulence seed 0 to 1). Fly it on a planar simulator
-    (`Simulator(planar=True)`): the longitudinal aircraft, which nothing holds on its heading,
+    1..episodes (JSBSim maps turbulence seed 0 to 1). Fly it planar (MXS-v0's
+    default in turbulence): the longitudinal aircraft, which nothing holds on its heading,
     otherwise yaws away within seconds in turbulence (docs/AUTOPILOT.md, "Turbulence"); the
     largest heading change is reported."""
     wind = ladder_wind(level)
@@ -107,7 +107,7 @@ def report(episodes: int = 10, seconds: float = 30.0,
            schedule: Schedule | None = None) -> dict[str, Any]:
     """Margins at every design airspeed, steps at 15 m/s, tracking in light and moderate
     turbulence (the numbers of docs/AUTOPILOT.md)."""
-    sim, planar = Simulator(), Simulator(planar=True)
+    sim, planar = Simulator(), Simulator()  # the tracking on a fresh simulator of its own
     schedule = schedule or load_schedule()
     points = design.design(sim, schedule.airspeeds)
     rows = []

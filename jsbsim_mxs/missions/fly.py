@@ -79,8 +79,9 @@ class SegmentResult:
 
 
 class MissionFlight:
-    """One episode of a mission. `fly()` returns (rows, results). `sim`: a planar simulator
-    to reuse (default a new one); `seed`: the turbulence seed (1 and up)."""
+    """One episode of a mission. `fly()` returns (rows, results). `sim`: a simulator to
+    reuse (default a new one; MXS-v0's flies turbulence planar); `seed`: the turbulence seed
+    (1 and up)."""
 
     def __init__(self, mission: Mission, wind: Wind = CALM, seed: int = 1,
                  sim: Simulator | None = None) -> None:
@@ -89,7 +90,7 @@ class MissionFlight:
             wind = replace(wind, turbulence=replace(
                 wind.turbulence, height=min(max(mission.altitude, 3.0), 300.0)))
         self.wind, self.seed = wind, seed
-        self.sim = sim or Simulator(planar=True)
+        self.sim = sim or Simulator()
         self.ap = Autopilot()
         self.rows: list[tuple[float, ...]] = []
         self.results = [SegmentResult(s.index, s.kind, s.name) for s in mission.segments]

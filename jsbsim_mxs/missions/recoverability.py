@@ -5,7 +5,7 @@ noise, seeds 1..N), nominal aircraft, no latency or sensor errors, in calm air o
 level's wind; where the episode ends, the same JSBSim flight goes on under the autopilot
 (engaged bumplessly, 15 m/s, holding the height reached). Recovered: trimmed level flight by
 the mission's test (`fly.RECOVERED`) within `TIMEOUT` s. The height needed is the drop below
-the manoeuvre's end on the way. Flown planar, as missions are.
+the manoeuvre's end on the way. Flown planar, as every MXS-v0 flight in turbulence is.
 """
 
 from __future__ import annotations
@@ -56,7 +56,6 @@ def recoverability(agent: str, wind: Wind = CALM, episodes: int = 50) -> dict[st
     a = load_agent(name, None, "", manoeuvre or None)
     wind_spec = wind.to_spec() if not wind.calm else None
     env = a.env.__class__(**{**a.env._kwargs, **_NOMINAL, "wind": wind_spec})
-    env.sim.planar = True
     ap = Autopilot()
     done_ok, times, lost, ends = 0, [], [], []
     for seed in range(1, episodes + 1):

@@ -79,9 +79,9 @@ def _short(reason: str) -> str:
 def fly_mission(mission: Mission, wind: Wind = CALM, episodes: int = 1
                 ) -> tuple[np.ndarray, list[list[SegmentResult]]]:
     """Episodes 1..N (turbulence seeds 1..N); the first episode's rows and every result.
-    Flown planar (`Simulator(planar=True)`): the longitudinal aircraft never sideslips, as
+    Flown planar (MXS-v0's default in turbulence): the longitudinal aircraft never sideslips, as
     its model assumes, so turbulence cannot yaw it away over a whole mission."""
-    sim = Simulator(planar=True)
+    sim = Simulator()
     first, results = None, []
     for ep in range(episodes):
         rows, res = MissionFlight(mission, wind, seed=ep + 1, sim=sim).fly()
