@@ -15,6 +15,7 @@ from jsbsim_mxs.training.config import (
     PUBLISHED_PRESETS,
     ConfigError,
     RunConfig,
+    describe_changes,
     load_config,
     load_preset,
     load_waypoints,
@@ -458,3 +459,16 @@ def test_a_dotted_key_into_an_env_table_says_to_set_the_table_whole(dotted):
     with pytest.raises(config.ConfigError, match=rf"env\.{dotted.split('.')[0]} is set whole, "
                        r"as a TOML inline table"):
         config.load_preset("E").with_overrides({f"env.{dotted}": [0.9, 1.1]})
+
+
+def test_description_names_learner_changes_of_train_but_not_run_length():
+    base = load_preset("E")
+    cfg = base.with_overrides({"train.n_envs": 8, "ppo.n_steps": 256,
+                               "train.lr_schedule": "linear", "train.seed": 3,
+                               "train.timesteps": 4096})
+    cfg = cfg.with_overrides({"description": describe_changes(base, cfg)})
+    assert "train.n_envs = 8" in cfg.description
+    assert "train.lr_schedule = \"linear\"" in cfg.description
+    assert "ppo.n_steps = 256" in cfg.description
+    assert "seed" not in cfg.description and "timesteps" not in cfg.description
+    assert describe_changes(base, base.with_overrides({"train.seed": 3})) == base.description

@@ -150,3 +150,39 @@ def test_spin_start_draws_the_developed_spin_by_seed() -> None:
     assert min(alphas) > 15.0 and max(alphas) - min(alphas) > 5.0  # past the stall, varied
     with pytest.raises(ValueError, match="start 'spin' needs the lateral axes"):
         MXSEnv(manoeuvre="climb", start="spin")
+
+
+def test_spin_lead_flies_the_standard_recovery_first_and_only_in_training() -> None:
+    # With spin_lead the episode's first tau ~ U(0, L) s are the standard recovery, flown from
+    # the spin start the same seed draws without it; tau is drawn after the start.
+    lead = MXS6Env(manoeuvre="spin_recovery", start="spin", spin_lead=2.0)
+    plain = MXS6Env(manoeuvre="spin_recovery", start="spin")
+    steps = []
+    for seed in range(4):
+        obs, info = lead.reset(seed=seed)
+        n = info["lead_steps"]
+        steps.append(n)
+        assert 0 <= n <= 200 and info["steps"] == n and not info["success"]
+        plain.reset(seed=seed)
+        direction = math.copysign(1.0, plain.sim.state()[12])
+        for k in range(n):
+            pobs, *_ = plain.step(standard_recovery(k * 0.01, direction, plain._elevator))
+        assert n == 0 or np.array_equal(obs, pobs)
+        assert lead.sim.state() == plain.sim.state()
+        nxt = lead.step(np.zeros(4, np.float32))[0]  # the policy's first step, from there
+        assert np.array_equal(nxt, plain.step(np.zeros(4, np.float32))[0])
+    assert len(set(steps)) == 4  # drawn per episode
+    # Same seed, same lead; a given start state flies none; without a spin start it is refused.
+    assert lead.reset(seed=1)[1]["lead_steps"] == steps[1]
+    assert "lead_steps" not in lead.reset(seed=1, options={"state": spin_starts(1, 0)[0]})[1]
+    with pytest.raises(ValueError, match="spin_lead 1 needs start 'spin'"):
+        MXS6Env(manoeuvre="roll", spin_lead=1.0)
+    with pytest.raises(ValueError, match=r"spin_lead must be a number in 0\.\.2"):
+        MXS6Env(manoeuvre="spin_recovery", start="spin", spin_lead=3.0)
+    # A run trains with it and is flown (evaluated, exported, ...) without it.
+    from jsbsim_mxs.training.config import load_preset
+
+    cfg = load_preset("roll-recipe").with_overrides({
+        "env.manoeuvre": "spin_recovery", "env.start": "spin", "env.spin_lead": 1.5})
+    assert cfg.env_kwargs(training=True)["spin_lead"] == 1.5
+    assert "spin_lead" not in cfg.env_kwargs() and cfg.make_env().spin_lead == 0.0

@@ -202,7 +202,7 @@ class MXSEnv(gym.Env):
                  actuator: bool = False, airframe: Mapping[str, Any] | None = None,
                  airframe_randomisation: Mapping[str, Any] | None = None,
                  latency: int | Sequence[int] = 0, sensor_noise: float = 0.0,
-                 sensor_bias: float = 0.0, condition: str = "",
+                 sensor_bias: float = 0.0, condition: str = "", spin_lead: float = 0.0,
                  render_mode: str | None = None,
                  root: str | None = None, **reward_params: Any) -> None:
         # Everything needed to rebuild this env (pickling, subprocess workers).
@@ -218,7 +218,8 @@ class MXSEnv(gym.Env):
         for key, value in (("airframe", airframe),
                            ("airframe_randomisation", airframe_randomisation),
                            ("latency", latency), ("sensor_noise", sensor_noise),
-                           ("sensor_bias", sensor_bias), ("condition", condition)):
+                           ("sensor_bias", sensor_bias), ("condition", condition),
+                           ("spin_lead", spin_lead)):
             if value not in (None, 0, 0.0, "", {}):
                 self._kwargs[key] = value
         named = opts.expand_condition({
@@ -250,6 +251,10 @@ class MXSEnv(gym.Env):
         self._trim = self._start_trim(start, airspeed)
         self.airspeed = airspeed
         self.start_kind = start
+        self.spin_lead = o["spin_lead"].check(spin_lead)
+        if self.spin_lead and start != "spin":
+            raise ValueError(f"spin_lead {self.spin_lead:g} needs start 'spin' (the lead is the "
+                             f"standard spin recovery)")
         self._init_spaces(names)
         self._episodes = 0
         self._current = names[0]

@@ -28,6 +28,12 @@ reduced observation.
 As MXS-v0; `reset(options={"state": {...}})` also takes `v`, `p`, `r`, `phi` (bank, rad;
 |pitch| <= 90 deg and no wind), `aileron` and `rudder`.
 
+With `start="spin"` every reset draws a moment of the developed spin; with `spin_lead` L > 0
+(training only, a reverse curriculum) the standard recovery (`jsbsim_mxs.flight.spin`) then flies
+the first tau ~ U(0, L) s of the episode, rounded to whole steps, inside reset(), and the policy
+takes over from there: the steps, height lost and reward state of the lead count as the
+episode's own. A reset given `options["state"]` flies no lead.
+
 ## Info
 MXS-v0's keys plus `aileron`, `rudder`, `beta` and `bank` (Euler roll angle, rad); for `roll`,
 `terms["turned"]` is the roll angle turned so far.
@@ -44,7 +50,7 @@ import numpy as np
 from ..aero import physics
 from ..aero.fits import load_fits
 from ..flight.sim import Simulator, Start
-from ..flight.spin import developed_spin, spin_state
+from ..flight.spin import developed_spin, spin_state, standard_recovery
 from ..manoeuvres import StepState
 from .env import (
     _HIGH,
@@ -143,6 +149,27 @@ class MXS6Env(MXSEnv):
         return info
 
     # --- Gymnasium API -------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        obs, info = super().reset(seed=seed, options=options)
+        if self.spin_lead and "state" not in (options or {}):
+            obs, info = self._fly_lead(obs, info)
+        return obs, info
+
+    def _fly_lead(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray,
+                                                                      dict[str, Any]]:
+        """The standard recovery's first tau ~ U(0, spin_lead) s (see the module)."""
+        steps = round(self.np_random.uniform(0.0, self.spin_lead) / physics.CONTROL_DT)
+        direction = math.copysign(1.0, self.sim.state()[12])  # the spin's yaw rate
+        start = {k: info[k] for k in ("wind_spec", "airframe", "latency")}
+        for k in range(steps):
+            obs, _, terminated, truncated, info = self.step(
+                standard_recovery(k * physics.CONTROL_DT, direction, self._elevator))
+            if terminated or truncated:  # MAX_SPIN_LEAD keeps it from ending: a defect if so
+                raise RuntimeError(f"the standard recovery ended the episode during its lead "
+                                   f"({info['end_reason']} after {k + 1} steps)")
+        return obs, {**info, **start, "lead_steps": steps}
+
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._ended:
             raise RuntimeError("the episode has ended (or never started): call reset() first")

@@ -76,6 +76,9 @@ class Option:
     unit: str = ""
     optional: bool = False
     config: bool = True  # a key of a run config's [env] table (render_mode, root are not)
+    # Shapes only the episodes a run trains on (a curriculum): evaluation and every flight of
+    # the trained policy fly the task without it (RunConfig.env_kwargs).
+    training_only: bool = False
 
     def check(self, value: Any, where: str | None = None) -> Any:
         """The value normalised, or a ValueError naming `where` (default: the option)."""
@@ -195,6 +198,9 @@ _flag = _is_bool
 
 
 _NON_NEGATIVE = "a number >= 0"
+#: The longest lead of the standard recovery (s): it levels the aircraft after 2.3 s at the
+#: soonest (docs/LATERAL.md), so a lead up to 2 s never ends an episode.
+MAX_SPIN_LEAD = 2.0
 _ANGLE_NOISE = f"a number in 0..{MAX_ANGLE_NOISE:g} (rad)"
 OPTIONS: tuple[Option, ...] = (
     Option("six_dof", False, "physics", "fly jsbsim_mxs/MXS6-v0 (the 6-DoF aircraft, "
@@ -212,6 +218,12 @@ OPTIONS: tuple[Option, ...] = (
            "'trim': the JSBSim model's own trim; 'spin': a moment of the developed spin "
            "(MXS6-v0 only)", "one of 'published', 'trim', 'spin'",
            lambda v: v in ("published", "trim", "spin")),
+    Option("spin_lead", 0.0, "start", "training only, with start 'spin': the standard "
+           "recovery flies the first 0..spin_lead s (uniform) before the policy takes over, "
+           "so training also starts part-way through a recovery (a reverse curriculum)",
+           f"a number in 0..{MAX_SPIN_LEAD:g} (s)",
+           lambda v: _is_num(v) and 0 <= v <= MAX_SPIN_LEAD, float, unit="s", optional=True,
+           training_only=True),
     Option("airspeed", 15.0, "start", "start airspeed", "a number within 10..25 (m/s)",
            lambda v: _is_num(v) and AIRSPEED_RANGE[0] <= v <= AIRSPEED_RANGE[1], float,
            unit="m/s"),
@@ -280,6 +292,8 @@ NAMES = frozenset(BY_NAME)
 LADDER_KEYS = tuple(o.name for o in OPTIONS
                     if o.kind == "disturbance" or o.name.endswith("_noise"))
 DISTURBANCE_KEYS = tuple(o.name for o in OPTIONS if o.kind == "disturbance")
+#: The options only training envs fly (a curriculum); flights of a policy leave them out.
+TRAINING_ONLY_KEYS = tuple(o.name for o in OPTIONS if o.training_only)
 
 
 def expand_condition(kwargs: Mapping[str, Any]) -> dict[str, Any]:

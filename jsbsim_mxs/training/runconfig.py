@@ -13,7 +13,7 @@ from typing import Any
 
 from ..envs.env import MXSEnv
 from ..envs.env6 import MXS6Env
-from ..envs.options import AIRSPEED_RANGE
+from ..envs.options import AIRSPEED_RANGE, TRAINING_ONLY_KEYS
 from ..files import InputError, read_input_text
 from ..manoeuvres import (
     Manoeuvre,
@@ -77,9 +77,12 @@ class RunConfig:
         """Whether PPO's advantages are normalised within each demanded manoeuvre."""
         return self.train["advantage_norm"] == "per_manoeuvre"
 
-    def env_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments for ``gymnasium.make(self.env_id(), **kwargs)``."""
-        return {k: v for k, v in _env_items(self.env) if k != "six_dof"}
+    def env_kwargs(self, training: bool = False) -> dict[str, Any]:
+        """Keyword arguments for ``gymnasium.make(self.env_id(), **kwargs)``: of the episodes
+        the policy is flown in, or with `training` of those it trains on (which add the
+        training-only options, a curriculum such as ``spin_lead``)."""
+        return {k: v for k, v in _env_items(self.env)
+                if k != "six_dof" and (training or k not in TRAINING_ONLY_KEYS)}
 
     def env_id(self) -> str:
         """The registered environment this run flies: MXS-v0, or MXS6-v0 with ``six_dof``."""
@@ -445,12 +448,16 @@ def _read(path: str | os.PathLike[str], where: str) -> str:
         raise ConfigError(f"{where}: {e.why}") from None
 
 
+_LEARNER_TRAIN_KEYS = ("n_envs", "lr_schedule", "advantage_norm", "reward_scale", "init_from")
+
+
 def describe_changes(base: RunConfig, new: RunConfig) -> str:
     """A truthful description of `new`, a modified `base`: the base's, with what differs named.
 
     Only what defines the task and the learner counts ([env], [policy], the trainer and its
-    table, [normalize]); seed, length and
-    the other [train] settings are recorded in the run folder anyway. An explicitly changed
+    table, [normalize], and of [train] the env count, learning-rate schedule, advantage
+    normalisation, reward scale and warm start); seed, length and the other [train] settings
+    are recorded in the run folder anyway. An explicitly changed
     description is kept as given.
     """
     if new.description != base.description:
@@ -462,6 +469,9 @@ def describe_changes(base: RunConfig, new: RunConfig) -> str:
             changes.append(f"env.{key} = {_toml(value)}")
     if new.algo != base.algo:
         changes.append(f"train.algo = {_toml(new.algo)}")
+    # of [train], what changes the learner rather than how long or where it runs
+    changes += [f"train.{k} = {_toml(new.train[k])}" for k in _LEARNER_TRAIN_KEYS
+                if new.train.get(k) != base.train.get(k)]
     for table in ("policy", ALGO_TABLES[new.algo], "normalize"):
         old, now = getattr(base, table), getattr(new, table)
         if table == ALGO_TABLES[new.algo] and new.algo != base.algo:  # against its defaults

@@ -140,7 +140,7 @@ def make_vec_env(cfg: RunConfig, seed: int | None, monitor_dir: Path | None = No
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    kwargs, env_id = cfg.env_kwargs(), cfg.env_id()
+    kwargs, env_id = cfg.env_kwargs(training=True), cfg.env_id()
 
     def factory(rank: int):
         def make() -> gym.Env:
