@@ -30,7 +30,7 @@ run: setup
 	$(PY) -m jsbsim_mxs.evaluation.standing $(RUN_E)
 
 test: setup
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q -n auto --durations=20
 
 lint: setup
 	$(VENV)/bin/ruff check jsbsim_mxs tools tests

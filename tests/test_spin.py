@@ -153,16 +153,19 @@ def test_spin_start_draws_the_developed_spin_by_seed() -> None:
 
 
 def test_spin_lead_flies_the_standard_recovery_first_and_only_in_training() -> None:
-    # With spin_lead the episode's first tau ~ U(0, L) s are the standard recovery, flown from
-    # the spin start the same seed draws without it; tau is drawn after the start.
-    lead = MXS6Env(manoeuvre="spin_recovery", start="spin", spin_lead=2.0)
-    plain = MXS6Env(manoeuvre="spin_recovery", start="spin")
-    steps = []
-    for seed in range(4):
+    # With spin_lead the episode's first tau ~ U(0, L) s (to the first level step at most) are
+    # the standard recovery, flown from the spin start the same seed draws without it.
+    lead = MXS6Env(manoeuvre="spin_recovery", start="spin", spin_lead=6.0, level_deg=20.0)
+    plain = MXS6Env(manoeuvre="spin_recovery", start="spin", level_deg=20.0)
+    steps, early = [], 0
+    for seed in range(6):
         obs, info = lead.reset(seed=seed)
         n = info["lead_steps"]
         steps.append(n)
-        assert 0 <= n <= 200 and info["steps"] == n and not info["success"]
+        assert 0 <= n <= 600 and info["steps"] == n and not info["success"]
+        held = info["terms"].get("held", 0.0)
+        assert held in (0.0, 1.0)  # a lead stops at its first level step
+        early += held == 1.0
         plain.reset(seed=seed)
         direction = math.copysign(1.0, plain.sim.state()[12])
         for k in range(n):
@@ -171,14 +174,14 @@ def test_spin_lead_flies_the_standard_recovery_first_and_only_in_training() -> N
         assert lead.sim.state() == plain.sim.state()
         nxt = lead.step(np.zeros(4, np.float32))[0]  # the policy's first step, from there
         assert np.array_equal(nxt, plain.step(np.zeros(4, np.float32))[0])
-    assert len(set(steps)) == 4  # drawn per episode
+    assert len(set(steps)) >= 4 and early >= 1  # drawn per episode; some stopped at level
     # Same seed, same lead; a given start state flies none; without a spin start it is refused.
     assert lead.reset(seed=1)[1]["lead_steps"] == steps[1]
     assert "lead_steps" not in lead.reset(seed=1, options={"state": spin_starts(1, 0)[0]})[1]
     with pytest.raises(ValueError, match="spin_lead 1 needs start 'spin'"):
         MXS6Env(manoeuvre="roll", spin_lead=1.0)
-    with pytest.raises(ValueError, match=r"spin_lead must be a number in 0\.\.2"):
-        MXS6Env(manoeuvre="spin_recovery", start="spin", spin_lead=3.0)
+    with pytest.raises(ValueError, match=r"spin_lead must be a number in 0\.\.6"):
+        MXS6Env(manoeuvre="spin_recovery", start="spin", spin_lead=7.0)
     # A run trains with it and is flown (evaluated, exported, ...) without it.
     from jsbsim_mxs.training.config import load_preset
 

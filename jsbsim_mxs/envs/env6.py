@@ -32,7 +32,9 @@ With `start="spin"` every reset draws a moment of the developed spin; with `spin
 (training only, a reverse curriculum) the standard recovery (`jsbsim_mxs.flight.spin`) then flies
 the first tau ~ U(0, L) s of the episode, rounded to whole steps, inside reset(), and the policy
 takes over from there: the steps, height lost and reward state of the lead count as the
-episode's own. A reset given `options["state"]` flies no lead.
+episode's own. The lead stops early at its first level step (`spin_recovery`'s
+`terms["held"]`), so the policy always flies at least the hold; a lead that reaches the floor
+is drawn again. A reset given `options["state"]` flies no lead.
 
 ## Info
 MXS-v0's keys plus `aileron`, `rudder`, `beta` and `bank` (Euler roll angle, rad); for `roll`,
@@ -71,6 +73,9 @@ def _lateral_limits() -> tuple[float, float]:
     if lat is None:
         raise ValueError("MXS6-v0 needs the fits file's [lateral] table (the 6-DoF aircraft)")
     return math.radians(lat.aileron_limit_deg), math.radians(lat.rudder_limit_deg)
+
+
+_LEAD_TRIES = 10
 
 
 class MXS6Env(MXSEnv):
@@ -152,23 +157,30 @@ class MXS6Env(MXSEnv):
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = super().reset(seed=seed, options=options)
-        if self.spin_lead and "state" not in (options or {}):
-            obs, info = self._fly_lead(obs, info)
-        return obs, info
+        if not self.spin_lead or "state" in (options or {}):
+            return obs, info
+        for _ in range(_LEAD_TRIES):
+            led = self._fly_lead(info)
+            if led is not None:
+                return led
+            obs, info = super().reset(options=options)  # the next draw of the generator
+        raise RuntimeError(f"the standard recovery's lead reached the floor {_LEAD_TRIES} "
+                           f"times in a row")
 
-    def _fly_lead(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray,
-                                                                      dict[str, Any]]:
-        """The standard recovery's first tau ~ U(0, spin_lead) s (see the module)."""
+    def _fly_lead(self, info: dict[str, Any]) -> tuple[np.ndarray, dict[str, Any]] | None:
+        """The standard recovery's first tau ~ U(0, spin_lead) s, to its first level step (see
+        the module); None if it ended the episode."""
         steps = round(self.np_random.uniform(0.0, self.spin_lead) / physics.CONTROL_DT)
         direction = math.copysign(1.0, self.sim.state()[12])  # the spin's yaw rate
         start = {k: info[k] for k in ("wind_spec", "airframe", "latency")}
-        for k in range(steps):
+        obs, flown = self._obs.copy(), 0
+        while flown < steps and not info["terms"].get("held", 0.0):
             obs, _, terminated, truncated, info = self.step(
-                standard_recovery(k * physics.CONTROL_DT, direction, self._elevator))
-            if terminated or truncated:  # MAX_SPIN_LEAD keeps it from ending: a defect if so
-                raise RuntimeError(f"the standard recovery ended the episode during its lead "
-                                   f"({info['end_reason']} after {k + 1} steps)")
-        return obs, {**info, **start, "lead_steps": steps}
+                standard_recovery(flown * physics.CONTROL_DT, direction, self._elevator))
+            flown += 1
+            if terminated or truncated:
+                return None
+        return obs, {**info, **start, "lead_steps": flown}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._ended:

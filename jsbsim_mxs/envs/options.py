@@ -198,9 +198,9 @@ _flag = _is_bool
 
 
 _NON_NEGATIVE = "a number >= 0"
-#: The longest lead of the standard recovery (s): it levels the aircraft after 2.3 s at the
-#: soonest (docs/LATERAL.md), so a lead up to 2 s never ends an episode.
-MAX_SPIN_LEAD = 2.0
+#: The longest lead of the standard recovery (s): it has levelled the aircraft after 2.3-5.2 s
+#: (docs/LATERAL.md); a lead ends early at the first level step.
+MAX_SPIN_LEAD = 6.0
 _ANGLE_NOISE = f"a number in 0..{MAX_ANGLE_NOISE:g} (rad)"
 OPTIONS: tuple[Option, ...] = (
     Option("six_dof", False, "physics", "fly jsbsim_mxs/MXS6-v0 (the 6-DoF aircraft, "
@@ -219,8 +219,9 @@ OPTIONS: tuple[Option, ...] = (
            "(MXS6-v0 only)", "one of 'published', 'trim', 'spin'",
            lambda v: v in ("published", "trim", "spin")),
     Option("spin_lead", 0.0, "start", "training only, with start 'spin': the standard "
-           "recovery flies the first 0..spin_lead s (uniform) before the policy takes over, "
-           "so training also starts part-way through a recovery (a reverse curriculum)",
+           "recovery flies the first 0..spin_lead s (uniform; at most until the first level "
+           "step) before the policy takes over, so training also starts part-way through a "
+           "recovery (a reverse curriculum)",
            f"a number in 0..{MAX_SPIN_LEAD:g} (s)",
            lambda v: _is_num(v) and 0 <= v <= MAX_SPIN_LEAD, float, unit="s", optional=True,
            training_only=True),

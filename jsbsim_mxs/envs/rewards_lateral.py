@@ -38,8 +38,9 @@ spin_recovery
     1. ends with ``R = -100`` below the floor, ``z > z_floor`` (reason ``floor``);
     2. counts the step as level when the bank and the Euler pitch are within ``level_deg``, every
        body rate within ``rate_max`` and the airspeed within ``airspeed_range``; after
-       ``hold_steps`` level steps in a row it ends with ``R = 100 + 100 (1 - max(z, 0) /
-       z_floor)`` (reason ``recovered``, the success: less height lost pays more);
+       ``hold_steps`` level steps in a row (``terms["held"]`` counts them) it ends with
+       ``R = 100 + 100 (1 - max(z, 0) / z_floor)`` (reason ``recovered``, the success: less
+       height lost pays more);
     3. otherwise pays the step's progress towards level flight, ``R = w_level (D_{n-1} - D_n)``,
        with ``D`` the distance from level flight in 0..1: the mean of the rotation
        ``min(|omega| / pi, 1)`` (body rates, rad/s), the attitude ``min(max(|phi|,
@@ -172,7 +173,10 @@ class SpinRecovery(Manoeuvre):
                  and max(abs(s.p), abs(s.q), abs(s.r)) <= self.rate_max
                  and lo <= s.airspeed <= hi)
         self._mem.steps = self._mem.steps + 1 if level else 0
+        held = float(self._mem.steps)
         if self._mem.steps >= self.hold_steps:
             r = 100.0 + 100.0 * (1.0 - max(s.z, 0.0) / self.z_floor)
-            return Outcome(r, True, "recovered", {"end": r, "lost": s.z}, success=True)
-        return Outcome(progress, False, None, {"end": 0.0, "lost": s.z, "progress": progress})
+            return Outcome(r, True, "recovered", {"end": r, "lost": s.z, "held": held},
+                           success=True)
+        return Outcome(progress, False, None, {"end": 0.0, "lost": s.z, "progress": progress,
+                                               "held": held})
