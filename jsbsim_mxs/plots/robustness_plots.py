@@ -179,11 +179,18 @@ def plot_comparison(groups: Mapping[str, Sequence[Mapping[str, Any]]], title: st
                      label=f"{label} (bar: median of {len(groups[label])} run"
                            f"{'s' * (len(groups[label]) > 1)}; dot: one run)")
                for i, label in enumerate(labels)]
-    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False,
-               fontsize=9)
+    fig.legend(handles=handles, loc="outside lower center", ncols=_legend_columns(handles),
+               frameon=False, fontsize=9)
     if title:
         fig.suptitle(title, fontsize=11.5)
     return _png(fig)
+
+
+def _legend_columns(handles: list[Any], width_chars: int = 120) -> int:
+    """Side by side while the labels fit the figure's width, else one per row (long group
+    names were clipped at the edges)."""
+    total = sum(len(h.get_label()) + 6 for h in handles)
+    return len(handles) if total <= width_chars else 1
 
 
 def _value(result: Mapping[str, Any], level: str, manoeuvre: str, key: str) -> float | None:
