@@ -105,3 +105,12 @@ def test_every_form_flies_the_same_roll(run: Path, policies: dict) -> None:
         print(f"\nroll {backend}: {summary['steps']} steps, largest trajectory difference "
               f"{err:.1e}")
         assert err <= 1e-4, backend
+
+
+def test_the_layout_of_the_6dof_air_data_names_what_the_env_observes() -> None:
+    from jsbsim_mxs.envs.env6 import MXS6Env
+
+    kwargs = {"manoeuvre": "spin_recovery", "air_data": True}
+    names = [e["name"] for e in observation_layout(kwargs, six_dof=True)]
+    assert names == list(MXS6Env(**kwargs).observation_names)
+    assert names[-3:] == ["airspeed", "alpha", "beta"]

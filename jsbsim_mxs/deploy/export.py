@@ -349,6 +349,10 @@ def observation_layout(env_kwargs: dict[str, Any],
                     {"name": "alpha", "unit": "rad", "frame": "air-relative",
                      "description": "angle of attack, atan2(w_air, u_air) (what a vane "
                                     "measures)"}]
+        if six_dof:
+            entries.append({"name": "beta", "unit": "rad", "frame": "air-relative",
+                            "description": "sideslip, atan2(v_air, hypot(u_air, w_air)) (what "
+                                           "a vane measures)"})
     for m in env_kwargs.get("manoeuvres") or ():
         entries.append({"name": f"is_{m}", "unit": "1", "frame": "one-hot",
                         "description": f"1.0 when the demanded manoeuvre is {m}, else 0.0"})
