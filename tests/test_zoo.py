@@ -39,13 +39,14 @@ def test_one_id_per_manoeuvre(manoeuvre: str) -> None:
 
 @pytest.mark.parametrize("name", PRESETS)
 def test_one_id_per_preset_with_its_env_settings(name: str) -> None:
-    kwargs = load_preset(name).env_kwargs()
+    cfg = load_preset(name)
+    kwargs = cfg.env_kwargs()
     spec = gym.spec(preset_env_id(name))
     assert spec.kwargs == kwargs and spec.max_episode_steps is None  # the env's max_steps ends
     env = gym.make(preset_env_id(name))  # no kwargs: what rl-zoo3's evaluation env does
     obs, _ = env.reset(seed=0)
     n = ((7 if kwargs["reduced_observation"] else 13) + len(kwargs.get("manoeuvres", ()))
-         + (2 if kwargs.get("air_data") else 0))
+         + ((3 if cfg.env["six_dof"] else 2) if kwargs.get("air_data") else 0))  # 6-DoF: beta
     assert obs.shape == env.observation_space.shape == (n,)
     env.close()
 
