@@ -276,8 +276,9 @@ def test_a_linear_learning_rate_falls_to_zero_and_survives_a_resume(tmp_path: Pa
                  "--set", "ppo.n_steps=256", "--set", "train.lr_schedule=linear", "--no-eval")
     cfg = runs.load_config(run)
     assert 'lr_schedule = "linear"' in cfg.to_toml() and cfg.train["lr_schedule"] == "linear"
+    assert "train.lr_schedule" in cfg.description  # it changes the learner
     assert cfg.with_overrides({"train.lr_schedule": "constant"}).to_toml().count(
-        "lr_schedule") == 0
+        "\nlr_schedule =") == 0
     # SB3 sets the rate before each update from the fraction of the run still to go.
     assert lr(run, "checkpoints/ckpt_256_steps.zip") == pytest.approx(3e-4 * 2 / 3)
     assert lr(run) == 0.0
