@@ -472,3 +472,11 @@ def test_description_names_learner_changes_of_train_but_not_run_length():
     assert "ppo.n_steps = 256" in cfg.description
     assert "seed" not in cfg.description and "timesteps" not in cfg.description
     assert describe_changes(base, base.with_overrides({"train.seed": 3})) == base.description
+
+
+def test_description_names_an_option_set_back_to_its_default():
+    base = load_preset("spin")
+    cfg = base.with_overrides({"env.spin_lead": 0.0})
+    assert "env.spin_lead = 0.0" in describe_changes(base, cfg)
+    hover = load_preset("E").with_overrides({"env.manoeuvre": "hover"})
+    assert "x_lim" not in describe_changes(load_preset("E"), hover)  # dropped, not changed

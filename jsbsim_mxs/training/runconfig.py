@@ -14,6 +14,7 @@ from typing import Any
 from ..envs.env import MXSEnv
 from ..envs.env6 import MXS6Env
 from ..envs.options import AIRSPEED_RANGE, TRAINING_ONLY_KEYS
+from ..envs.options import NAMES as OPTION_NAMES
 from ..files import InputError, read_input_text
 from ..manoeuvres import (
     Manoeuvre,
@@ -467,6 +468,9 @@ def describe_changes(base: RunConfig, new: RunConfig) -> str:
     for key, value in new_env.items():
         if key not in old_env or old_env[key] != value:
             changes.append(f"env.{key} = {_toml(value)}")
+    for key in sorted(old_env.keys() - new_env.keys()):  # an option set back to its default
+        if key in OPTION_NAMES:  # (a dropped manoeuvre parameter is no change to report)
+            changes.append(f"env.{key} = {_toml(new.env[key])}")
     if new.algo != base.algo:
         changes.append(f"train.algo = {_toml(new.algo)}")
     # of [train], what changes the learner rather than how long or where it runs
