@@ -9,7 +9,11 @@ how the episode ended, the bank, pitch and height lost at the end. With `--run R
 more trained spin_recovery runs; `--best` for best_model.zip) each run's deterministic policy
 flies the same starts instead, and its recoveries and median height lost are printed beside
 the baseline's.
-Usage: python tools/spin_recovery_baseline.py [--episodes 20] [--seed 1] [--run RUN ...] [--best]
+With `--scan` every checkpoint of each run (and its best and final models) flies the starts
+instead, one line each: model selection on starts of your choosing (use a `--seed` other than
+the test starts', e.g. 2 for validation, then fly the chosen model on seed 1 with `--model`).
+Usage: python tools/spin_recovery_baseline.py [--episodes 20] [--seed 1] [--run RUN ...]
+           [--best | --model checkpoints/ckpt_N_steps.zip | --scan]
 """
 
 from __future__ import annotations
@@ -51,8 +55,9 @@ def _summary(rows: list[dict[str, object]]) -> str:
             + (f", median height lost {np.median(ok):.1f} m" if ok else ""))
 
 
-def _policy(run: str, best: bool):
-    """The deterministic action of a trained run, and its env (MXS6-v0, spin_recovery)."""
+def _policy(run: str, model: str):
+    """The deterministic action of a trained run's `model` (a file in the run folder), and the
+    run's env (MXS6-v0, spin_recovery)."""
     from pathlib import Path
 
     from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
@@ -61,9 +66,22 @@ def _policy(run: str, best: bool):
     cfg = runs.load_config(Path(run))
     if cfg.env.get("manoeuvre") != "spin_recovery":
         raise SystemExit(f"{run}: not a spin_recovery run")
-    policy = DeterministicPolicy(runs.load_model(Path(run), runs.BEST_MODEL if best
-                                                 else runs.MODEL))
+    policy = DeterministicPolicy(runs.load_model(Path(run), model))
     return (lambda obs: policy.predict(obs)[0]), cfg.make_env()
+
+
+def _models(run: str, args: argparse.Namespace) -> list[str]:
+    """The model files of `run` to fly: one, or with --scan its checkpoints by steps, then its
+    best and final models."""
+    from pathlib import Path
+
+    from jsbsim_mxs.training import runs
+
+    if not args.scan:
+        return [args.model or (runs.BEST_MODEL if args.best else runs.MODEL)]
+    ckpts = sorted((Path(run) / runs.CHECKPOINTS).glob("ckpt_*_steps.zip"),
+                   key=lambda p: int(p.stem.split("_")[1]))
+    return [f"{runs.CHECKPOINTS}/{p.name}" for p in ckpts] + [runs.BEST_MODEL, runs.MODEL]
 
 
 def main() -> None:
@@ -71,22 +89,30 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--run", nargs="+", default=[], help="trained spin_recovery runs to fly")
-    ap.add_argument("--best", action="store_true", help="their best_model.zip")
+    which = ap.add_mutually_exclusive_group()
+    which.add_argument("--best", action="store_true", help="their best_model.zip")
+    which.add_argument("--model", help="a model file in each run, e.g. "
+                                        "checkpoints/ckpt_300000_steps.zip")
+    which.add_argument("--scan", action="store_true",
+                       help="every checkpoint, then the best and final models")
     args = ap.parse_args()
     starts = spin_starts(args.episodes, args.seed)
     env = MXS6Env(manoeuvre="spin_recovery")
     rows = [fly(env, st, args.seed + k) for k, st in enumerate(starts)]
     if args.run:
         print(f"baseline (standard recovery): {_summary(rows)}")
+        from jsbsim_mxs.training import runs
         from jsbsim_mxs.training.runs import RunError
 
         for run in args.run:
-            try:
-                policy, run_env = _policy(run, args.best)
-            except RunError as exc:
-                raise SystemExit(f"spin_recovery_baseline: {exc}") from None
-            flown = [fly(run_env, st, args.seed + k, policy) for k, st in enumerate(starts)]
-            print(f"{run}: {_summary(flown)}")
+            for model in _models(run, args):
+                try:
+                    policy, run_env = _policy(run, model)
+                except RunError as exc:
+                    raise SystemExit(f"spin_recovery_baseline: {exc}") from None
+                flown = [fly(run_env, st, args.seed + k, policy) for k, st in enumerate(starts)]
+                label = run if model in (runs.MODEL,) and not args.scan else f"{run} {model}"
+                print(f"{label}: {_summary(flown)}", flush=True)
         return
     print(f"{'ep':>3} {'end':>10} {'ok':>3} {'at s':>5} {'stop s':>7} {'lost@stop':>9} "
           f"{'bank':>6} {'pitch':>6} {'lost m':>7}")
