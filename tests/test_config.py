@@ -475,7 +475,7 @@ def test_description_names_learner_changes_of_train_but_not_run_length():
 
 
 def test_description_names_an_option_set_back_to_its_default():
-    base = load_preset("spin")
+    base = load_preset("spin").with_overrides({"env.spin_lead": 6.0})
     cfg = base.with_overrides({"env.spin_lead": 0.0})
     assert "env.spin_lead = 0.0" in describe_changes(base, cfg)
     hover = load_preset("E").with_overrides({"env.manoeuvre": "hover"})

@@ -350,27 +350,11 @@ jsbsim_mxs/RunRoll-recipe-v0:  # Roll recipe: the aileron roll with gSDE explora
   sde_sample_freq: 4
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, log_std_init=-2.0, squash_output=True)"
 
-jsbsim_mxs/RunSpin-v0:  # Spin: recovery from the developed spin, trained with the standard recovery's lead (stage 1 of spin-recipe)
+jsbsim_mxs/RunSpin-v0:  # Spin: recovery from the developed spin, white exploration noise, air data (not yet a recipe)
   n_envs: 8
-  n_timesteps: 600000
+  n_timesteps: 800000
   policy: 'MlpPolicy'
-  learning_rate: 0.0003
-  n_steps: 256
-  batch_size: 128
-  n_epochs: 10
-  gamma: 0.995
-  gae_lambda: 0.95
-  clip_range: 0.2
-  ent_coef: 0.0
-  vf_coef: 0.5
-  max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, log_std_init=-3.0)"
-
-jsbsim_mxs/RunSpin-recipe-v0:  # Spin recipe: stage 2, every episode from the developed spin, from stage 1's weights
-  n_envs: 8
-  n_timesteps: 500000
-  policy: 'MlpPolicy'
-  learning_rate: 0.0003
+  learning_rate: 'lin_0.0003'
   n_steps: 256
   batch_size: 128
   n_epochs: 10
