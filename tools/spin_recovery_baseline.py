@@ -55,19 +55,27 @@ def _summary(rows: list[dict[str, object]]) -> str:
             + (f", median height lost {np.median(ok):.1f} m" if ok else ""))
 
 
-def _policy(run: str, model: str):
-    """The deterministic action of a trained run's `model` (a file in the run folder), and the
-    run's env (MXS6-v0, spin_recovery)."""
+def _run_env(run: str):
+    """A trained spin_recovery run's env (MXS6-v0), as its policy is flown."""
     from pathlib import Path
 
-    from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
     from jsbsim_mxs.training import runs
 
     cfg = runs.load_config(Path(run))
     if cfg.env.get("manoeuvre") != "spin_recovery":
         raise SystemExit(f"{run}: not a spin_recovery run")
+    return cfg.make_env()
+
+
+def _policy(run: str, model: str):
+    """The deterministic action of a trained run's `model` (a file in the run folder)."""
+    from pathlib import Path
+
+    from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
+    from jsbsim_mxs.training import runs
+
     policy = DeterministicPolicy(runs.load_model(Path(run), model))
-    return (lambda obs: policy.predict(obs)[0]), cfg.make_env()
+    return lambda obs: policy.predict(obs)[0]
 
 
 def _models(run: str, args: argparse.Namespace) -> list[str]:
@@ -79,9 +87,8 @@ def _models(run: str, args: argparse.Namespace) -> list[str]:
 
     if not args.scan:
         return [args.model or (runs.BEST_MODEL if args.best else runs.MODEL)]
-    ckpts = sorted((Path(run) / runs.CHECKPOINTS).glob("ckpt_*_steps.zip"),
-                   key=lambda p: int(p.stem.split("_")[1]))
-    return [f"{runs.CHECKPOINTS}/{p.name}" for p in ckpts] + [runs.BEST_MODEL, runs.MODEL]
+    return ([f"{runs.CHECKPOINTS}/{p.name}" for _, p in runs.list_checkpoints(Path(run))]
+            + [runs.BEST_MODEL, runs.MODEL])
 
 
 def main() -> None:
@@ -101,18 +108,18 @@ def main() -> None:
     rows = [fly(env, st, args.seed + k) for k, st in enumerate(starts)]
     if args.run:
         print(f"baseline (standard recovery): {_summary(rows)}")
-        from jsbsim_mxs.training import runs
         from jsbsim_mxs.training.runs import RunError
 
         for run in args.run:
-            for model in _models(run, args):
-                try:
-                    policy, run_env = _policy(run, model)
-                except RunError as exc:
-                    raise SystemExit(f"spin_recovery_baseline: {exc}") from None
-                flown = [fly(run_env, st, args.seed + k, policy) for k, st in enumerate(starts)]
-                label = run if model in (runs.MODEL,) and not args.scan else f"{run} {model}"
-                print(f"{label}: {_summary(flown)}", flush=True)
+            try:
+                run_env = _run_env(run)
+                for model in _models(run, args):
+                    policy = _policy(run, model)
+                    flown = [fly(run_env, st, args.seed + k, policy)
+                             for k, st in enumerate(starts)]
+                    print(f"{run} {model}: {_summary(flown)}", flush=True)
+            except RunError as exc:
+                raise SystemExit(f"spin_recovery_baseline: {exc}") from None
         return
     print(f"{'ep':>3} {'end':>10} {'ok':>3} {'at s':>5} {'stop s':>7} {'lost@stop':>9} "
           f"{'bank':>6} {'pitch':>6} {'lost m':>7}")

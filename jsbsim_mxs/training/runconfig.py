@@ -14,7 +14,7 @@ from typing import Any
 from ..envs.env import MXSEnv
 from ..envs.env6 import MXS6Env
 from ..envs.options import AIRSPEED_RANGE, TRAINING_ONLY_KEYS
-from ..envs.options import NAMES as OPTION_NAMES
+from ..envs.options import NAMES as OPTION_NAMES  # options share a namespace with parameters
 from ..files import InputError, read_input_text
 from ..manoeuvres import (
     Manoeuvre,
