@@ -203,7 +203,7 @@ class MXSEnv(gym.Env):
                  airframe_randomisation: Mapping[str, Any] | None = None,
                  latency: int | Sequence[int] = 0, sensor_noise: float = 0.0,
                  sensor_bias: float = 0.0, condition: str = "", spin_lead: float = 0.0,
-                 render_mode: str | None = None,
+                 wind_estimate: float = 0.0, render_mode: str | None = None,
                  root: str | None = None, **reward_params: Any) -> None:
         # Everything needed to rebuild this env (pickling, subprocess workers).
         self._kwargs: dict[str, Any] = {
@@ -219,7 +219,7 @@ class MXSEnv(gym.Env):
                            ("airframe_randomisation", airframe_randomisation),
                            ("latency", latency), ("sensor_noise", sensor_noise),
                            ("sensor_bias", sensor_bias), ("condition", condition),
-                           ("spin_lead", spin_lead)):
+                           ("spin_lead", spin_lead), ("wind_estimate", wind_estimate)):
             if value not in (None, 0, 0.0, "", {}):
                 self._kwargs[key] = value
         named = opts.expand_condition({
@@ -237,6 +237,10 @@ class MXSEnv(gym.Env):
         self.multi = manoeuvres is not None
         self.reduced = o["reduced_observation"].check(reduced_observation)
         self.air_data = o["air_data"].check(air_data)
+        self.wind_tau = o["wind_estimate"].check(wind_estimate)
+        if self.wind_tau and not (self.air_data and not self.lateral):
+            raise ValueError("wind_estimate needs air_data = true and MXS-v0 (it estimates the "
+                             "wind in the vertical plane from the sensed air data)")
         self.actuator = o["actuator"].check(actuator)
         self.max_steps = int(max_steps)
         self.dt = physics.CONTROL_DT
@@ -307,12 +311,23 @@ class MXSEnv(gym.Env):
         low = -high
         if self.air_data:
             low[-2] = 0.0
+        if self.wind_tau:
+            low = np.concatenate([low, [-MAX_VELOCITY] * 2])
+            high = np.concatenate([high, [MAX_VELOCITY] * 2])
+            obs_names += ["wind_north", "wind_down"]
         if self.multi:
             low = np.concatenate([low, np.zeros(len(names))])
             high = np.concatenate([high, np.ones(len(names))])
             obs_names += [f"is_{n}" for n in names]
         #: The observation vector's element names, in order.
         self.observation_names = tuple(obs_names)
+        if self.wind_tau:
+            at = obs_names.index
+            self._wind_from = tuple(map(at, ("u", "w", "qj", "qw", "airspeed", "alpha")))
+            self._wind_at = at("wind_north")
+            # The low-pass's gain per control period: exact for a first-order lag.
+            self._wind_gain = 1.0 - math.exp(-physics.CONTROL_DT / self.wind_tau)
+        self._wind_est = (0.0, 0.0)
         self._sensor_sigma = self._sensor_vector(0, self.sensor_noise)
         self._bias_sigma = self._sensor_vector(1, self.sensor_bias)
         self._bias = np.zeros(len(obs_names))
@@ -367,6 +382,25 @@ class MXSEnv(gym.Env):
         space = self.observation_space
         return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
 
+    def _estimate_wind(self, obs: np.ndarray, first: bool = False) -> None:
+        """Fill obs's (wind_north, wind_down): what a flight computer estimates from what its
+        sensors report. The ground-relative body velocity (u, w) minus the air-relative one from
+        the pitot and vane, (V cos alpha, V sin alpha), rotated to north-down by the pitch
+        2 atan2(qj, qw), is the wind at this step; a first-order low-pass of time constant
+        `wind_estimate` (started at the first step's value) smooths the sensor noise."""
+        u, w, qj, qw, v, alpha = (float(obs[i]) for i in self._wind_from)
+        bu, bw = u - v * math.cos(alpha), w - v * math.sin(alpha)
+        theta = 2.0 * math.atan2(qj, qw)
+        c, s_ = math.cos(theta), math.sin(theta)
+        north, down = bu * c + bw * s_, bw * c - bu * s_
+        if not first:
+            k, (n0, d0) = self._wind_gain, self._wind_est
+            north, down = n0 + k * (north - n0), d0 + k * (down - d0)
+        self._wind_est = (north, down)
+        hi = MAX_VELOCITY
+        obs[self._wind_at] = min(max(north, -hi), hi)
+        obs[self._wind_at + 1] = min(max(down, -hi), hi)
+
     def _draw_uncertainty(self) -> None:
         # Drawn after the start and the wind, and only for the options set, so the nominal
         # draws (and so the nominal flights) are exactly as before.
@@ -395,6 +429,8 @@ class MXSEnv(gym.Env):
         if self.air_data:
             ua, wa = air if air is not None else self.sim.air_velocity(s)
             core += [math.sqrt(ua * ua + s[4] * s[4] + wa * wa), math.atan2(wa, ua)]
+        if self.wind_tau:
+            core += [0.0, 0.0]  # filled from the sensed values (_estimate_wind)
         if self.multi:
             core += [1.0 if n == self._current else 0.0 for n in self.manoeuvre_names]
         return np.array(core, dtype=np.float32)
@@ -501,6 +537,8 @@ class MXSEnv(gym.Env):
         self._ended = False
         self.rewards[self._current].reset()
         self._obs = self._sensed(self._observe(s))
+        if self.wind_tau:
+            self._estimate_wind(self._obs, first=True)
         self._history = [(0.0, 0.0)]
         info = self._info(s, {}, None, False)
         info["wind_spec"] = wind.to_spec()
@@ -544,6 +582,8 @@ class MXSEnv(gym.Env):
         self._ended = out.terminated or truncated
         reason = out.reason if out.terminated else ("max_steps" if truncated else None)
         self._obs = self._sensed(self._observe(s, (ua, wa)))
+        if self.wind_tau:
+            self._estimate_wind(self._obs)
         if self.render_mode == "rgb_array":
             self._history.append((float(s[0]), float(s[2])))
         # _observe builds a new array each step, so no copy is needed.

@@ -201,6 +201,8 @@ _NON_NEGATIVE = "a number >= 0"
 #: The longest lead of the standard recovery (s): it has levelled the aircraft after 2.3-5.2 s
 #: (docs/LATERAL.md); a lead ends early at the first level step.
 MAX_SPIN_LEAD = 6.0
+#: The longest time constant of the wind estimate's low-pass (s): longer than an episode.
+MAX_WIND_TAU = 10.0
 _ANGLE_NOISE = f"a number in 0..{MAX_ANGLE_NOISE:g} (rad)"
 OPTIONS: tuple[Option, ...] = (
     Option("six_dof", False, "physics", "fly jsbsim_mxs/MXS6-v0 (the 6-DoF aircraft, "
@@ -240,6 +242,11 @@ OPTIONS: tuple[Option, ...] = (
            "an integer >= 1", lambda v: _is_int(v) and v >= 1, int, unit="steps of 0.01 s"),
     Option("air_data", False, "observation", "append (airspeed, alpha), air-relative, to the "
            "observation", "true or false", _flag, bool, optional=True),
+    Option("wind_estimate", 0.0, "observation", "with air_data, MXS-v0: append the wind "
+           "(north, down) the flight computer estimates from the sensed observation, ground "
+           "minus air velocity low-passed with this time constant; 0: off",
+           f"a number in 0..{MAX_WIND_TAU:g} (s)",
+           lambda v: _is_num(v) and 0 <= v <= MAX_WIND_TAU, float, unit="s", optional=True),
     Option("actuator", False, "physics", "route the elevator through the servo model (lag "
            "and rate limit)", "true or false", _flag, bool, optional=True),
     Option("wind", {}, "disturbance", "steady wind, 1-cosine gust and MIL-spec turbulence in "
