@@ -95,7 +95,7 @@ SIX_DOF_STATE_ENTRIES = tuple(
     if n in ("qi", "qj", "qk", "qw") else (n, u, f, d) for n, u, f, d in STATE_ENTRIES)
 # Typical magnitudes, for the random observations the export is checked on.
 _SCALE = {"x": 30.0, "y": 1.0, "z": 15.0, "u": 12.0, "v": 1.0, "w": 6.0, "p": 1.0, "q": 3.0,
-          "r": 1.0, "airspeed": 15.0, "alpha": 0.7}
+          "r": 1.0, "airspeed": 15.0, "alpha": 0.7, "wind_north": 3.0, "wind_down": 1.0}
 
 
 @dataclass
@@ -353,6 +353,14 @@ def observation_layout(env_kwargs: dict[str, Any],
             entries.append({"name": "beta", "unit": "rad", "frame": "air-relative",
                             "description": "sideslip, atan2(v_air, hypot(u_air, w_air)) (what "
                                            "a vane measures)"})
+    tau = env_kwargs.get("wind_estimate") or 0.0
+    if tau:
+        law = (f"the flight computer's estimate: ground minus air velocity, (u - airspeed cos "
+               f"alpha, w - airspeed sin alpha) rotated to north-down by the pitch 2 atan2(qj, "
+               f"qw), from the sensed elements, low-passed with time constant {tau:g} s "
+               f"(gain 1 - exp(-0.01 / {tau:g}) per period, started at the first value)")
+        entries += [{"name": f"wind_{d}", "unit": "m/s", "frame": "estimate",
+                     "description": f"wind {d}, {law}"} for d in ("north", "down")]
     for m in env_kwargs.get("manoeuvres") or ():
         entries.append({"name": f"is_{m}", "unit": "1", "frame": "one-hot",
                         "description": f"1.0 when the demanded manoeuvre is {m}, else 0.0"})
@@ -373,12 +381,16 @@ def _check_layout(env: Any, layout: list[dict[str, Any]]) -> None:
     for _ in range(20):
         obs, _, _, _, info = env.step(action)
     state = dict(zip((e[0] for e in STATE_ENTRIES), env.sim.state(), strict=True))
-    values = {**state, "airspeed": info["airspeed"], "alpha": info["alpha"]}
+    north, down = info["wind"]
+    values = {**state, "airspeed": info["airspeed"], "alpha": info["alpha"],
+              "wind_north": north, "wind_down": down}
     values.update({f"is_{m}": float(m == info["manoeuvre"]) for m in env.manoeuvre_names})
     for e in layout:
         want, got = np.float32(values[e["name"]]), obs[e["index"]]
         # Air data is computed from the air velocity, JSBSim's own figures may round apart.
-        tol = 1e-4 * max(1.0, abs(float(want))) if e["frame"] == "air-relative" else 0.0
+        # The wind estimate subtracts two float32 velocities of about 15 m/s.
+        tol = {"air-relative": 1e-4 * max(1.0, abs(float(want))), "estimate": 1e-4 * 15
+               }.get(e["frame"], 0.0)
         if not abs(float(got) - float(want)) <= tol:
             raise ExportError(f"observation element {e['index']} is not {e['name']}: update "
                               "jsbsim_mxs.deploy.export.observation_layout")

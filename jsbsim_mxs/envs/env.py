@@ -20,7 +20,10 @@ quaternion (continuous through loops) and body rates (rad/s), bounded by ±1000 
 ±1 and ±50 rad/s (a state beyond them counts as diverged). With `reduced_observation=True`
 the 7-state `(x, z, u, w, qj, qw, q)`. Body velocities are ground-relative. `air_data=True`
 appends `(airspeed, alpha)` (m/s, rad; air-relative, what a pitot and a vane measure), which
-wind separates from the body velocities. With several `manoeuvres`, a one-hot of the demanded
+wind separates from the body velocities; `wind_estimate=τ` (with air data) then appends
+`(wind_north, wind_down)`, the wind a flight computer estimates from those sensed elements
+(ground minus air velocity in north-down axes, low-passed with time constant τ s). With several
+`manoeuvres`, a one-hot of the demanded
 one is appended last (in the order given). A seeded reset restarts the alternation at the first.
 `env.observation_names` lists the elements in order.
 
