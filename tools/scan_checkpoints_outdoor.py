@@ -4,7 +4,8 @@ those a training saved, that holds up outdoors?
 For each checkpoint (and best_model.zip), the deterministic policy flies N seeded episodes
 (seeds from --seed, 1000 by default: apart from the ladder's 0..49, so a checkpoint picked here
 is judged on other flights) at each named level of the outdoor ladder, and one line per
-checkpoint is printed: its success rate at each level. Usage:
+checkpoint is printed: its success rate and median terminal reward at each level (with `calm`
+among the levels, the calm half of the bar too). Usage:
 
     python tools/scan_checkpoints_outdoor.py runs/C-robust-s0 [--episodes 20] [--stride 1]
         [--levels "turbulence moderate,outdoor"]
@@ -17,6 +18,8 @@ import json
 import re
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from jsbsim_mxs.evaluation import robustness as rb
 from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
@@ -52,7 +55,8 @@ def main() -> int:
             first = envs[lv.name][0]
             options = rb.reset_options(lv, first.manoeuvre_names[0], first.multi)
             flown = rb.fly_lockstep(policy, envs[lv.name], seeds, options)
-            rates[lv.name] = sum(r[0] for r in flown) / len(flown)
+            rates[lv.name] = {"success": sum(r[0] for r in flown) / len(flown),
+                              "median_reward": round(float(np.median([r[1] for r in flown])), 3)}
         print(path.name, json.dumps(rates), flush=True)
     return 0
 

@@ -251,6 +251,23 @@ jsbsim_mxs/RunE-fast-v0:  # Run E-fast: climb within 30 m, eight envs, minibatch
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
 
+jsbsim_mxs/RunE-recipe-v0:  # Run E recipe: climb, eight envs, minibatch 256, observations normalised
+  n_envs: 8
+  n_timesteps: 500000
+  policy: 'MlpPolicy'
+  learning_rate: 0.0003
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  normalize: "dict(norm_obs=True, norm_reward=False, clip_obs=10.0, clip_reward=10.0, epsilon=1e-08)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
 jsbsim_mxs/RunE-robust-v0:  # Run E-robust: climb within 30 m, outdoors (wind, turbulence, uncertain airframe, latency, sensor errors)
   n_envs: 8
   n_timesteps: 1000000
