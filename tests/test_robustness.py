@@ -299,3 +299,18 @@ def test_a_ladder_flown_by_an_earlier_simulator_revision_is_flown_again(
                                        cli=lambda a: calls.append(a) or main(a))
     assert len(calls) == 1 and got["flights_revision"] == FLIGHTS_REVISION
     assert got["levels"] == flown[0]["levels"]
+
+
+def test_the_ladders_in_docs_load_and_fly_what_they_say() -> None:
+    # docs/RESULTS.md flies docs/ladders/*.toml: each must load, and its steady winds must be
+    # the ones its level names state (north > 0 a tailwind).
+    files = sorted((Path(__file__).resolve().parent.parent / "docs" / "ladders").glob("*.toml"))
+    assert files
+    for f in files:
+        levels = robustness.load_levels(f)
+        assert len(levels) >= 2, f.name
+        for lv in levels:
+            if lv.name.startswith(("headwind", "tailwind")):
+                speed = float(lv.name.split()[1])
+                sign = -1.0 if lv.name.startswith("headwind") else 1.0
+                assert lv.wind["steady"]["north"] == sign * speed, (f.name, lv.name)
