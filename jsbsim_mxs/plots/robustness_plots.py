@@ -7,6 +7,7 @@ so the caller writes them atomically; no metadata that changes between runs is e
 from __future__ import annotations
 
 import io
+import textwrap
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -118,8 +119,8 @@ def plot_ladder(result: Mapping[str, Any], episodes: Sequence[Any], title: str =
                 Line2D([], [], ls="", marker="x", color="#c0392b", label="episode: failure")]
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False,
                fontsize=9)
-    if title:
-        fig.suptitle(title, fontsize=11.5)
+    if title:  # wrapped: a title naming many groups would run off the figure
+        fig.suptitle(textwrap.fill(title, 150), fontsize=11.5)
     return _png(fig)
 
 
@@ -181,8 +182,8 @@ def plot_comparison(groups: Mapping[str, Sequence[Mapping[str, Any]]], title: st
                for i, label in enumerate(labels)]
     fig.legend(handles=handles, loc="outside lower center", ncols=_legend_columns(handles),
                frameon=False, fontsize=9)
-    if title:
-        fig.suptitle(title, fontsize=11.5)
+    if title:  # wrapped: a title naming many groups would run off the figure
+        fig.suptitle(textwrap.fill(title, 150), fontsize=11.5)
     return _png(fig)
 
 
