@@ -27,7 +27,7 @@ def fly(run: Path, model: str, level_name: str, episodes: int, seed: int) -> lis
     cfg = runs.load_config(run)
     levels = {lv.name: lv for lv in robustness.load_levels("outdoor")}
     if level_name not in levels:
-        raise SystemExit(f"no level {level_name!r} in the outdoor ladder; valid: "
+        raise SystemExit(f"success_by_wind: no level {level_name!r} in the outdoor ladder; valid: "
                          f"{', '.join(levels)}")
     lv = levels[level_name]
     env = cfg.env_class()(**robustness.level_env_kwargs(cfg.env_kwargs(), lv))
@@ -56,9 +56,16 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=200)
     ap.add_argument("--seed", type=int, default=1000)
     a = ap.parse_args()
-    path, _, best = a.run.partition("@")
-    model = runs.BEST_MODEL if best == "best" else runs.MODEL
-    rows = fly(Path(path), model, a.level, a.episodes, a.seed)
+    if a.episodes < 1:
+        raise SystemExit(f"success_by_wind: --episodes must be at least 1, got {a.episodes}")
+    path, at, which = a.run.partition("@")
+    if at and which != "best":
+        raise SystemExit(f"success_by_wind: {a.run}: only RUN@best names another model")
+    model = runs.BEST_MODEL if which == "best" else runs.MODEL
+    try:
+        rows = fly(Path(path), model, a.level, a.episodes, a.seed)
+    except runs.RunError as exc:
+        raise SystemExit(f"success_by_wind: {exc}") from None
     wind = np.array([r["wind"] for r in rows])
     ok = np.array([r["success"] for r in rows])
     print(f"{a.run} on {a.level!r}, {len(rows)} episodes from seed {a.seed}: "
