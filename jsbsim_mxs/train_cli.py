@@ -31,7 +31,8 @@ from .usage import UsageError
 TRAIN_FLAGS = {
     "steps": "train.timesteps", "seed": "train.seed", "n_envs": "train.n_envs",
     "vec_env": "train.vec_env", "checkpoint_every": "train.checkpoint_every",
-    "eval_every": "train.eval_every", "depth": "policy.depth", "width": "policy.width",
+    "eval_every": "train.eval_every", "until_success": "train.until_success",
+    "depth": "policy.depth", "width": "policy.width",
 }
 # The published manoeuvres' reward parameters that have a flag (declared by the manoeuvres).
 REWARD_FLAGS = ("x_lim", "u_lim", "w_climb", "w_theta", "w_wp")
@@ -316,6 +317,9 @@ def _add_run_flags(t: argparse.ArgumentParser) -> None:
     t.add_argument("--checkpoint-every", type=int, help="steps between checkpoints")
     t.add_argument("--eval-every", type=int,
                    help="steps between evaluations during training (0: none; default 20000)")
+    t.add_argument("--until-success", action="store_true", default=None,
+                   help="stop at the first of those evaluations that passes the success test "
+                        "(measures time to success; the model is the one that passed)")
     t.add_argument("--depth", type=int, help="hidden layers")
     t.add_argument("--width", type=int, help="units per hidden layer")
 

@@ -193,6 +193,7 @@ def test_minimal_file_takes_defaults(tmp_path):
         "eval_episodes": 1,
         "eval_every": 20_000,
         "eval_during_episodes": 3,
+        "until_success": False,
         "reproducible": True,
         "init_from": "",
     }

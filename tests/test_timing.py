@@ -121,3 +121,41 @@ def test_standing_numbers_are_those_of_results() -> None:
     for seed, reward in standing.REPRODUCIBLE_E.items():
         assert re.search(rf"run E seed {seed}[^\n]*reproducible kernels[^\n]*\*\*{reward:.3f}\*\*",
                          text), seed
+
+
+def test_until_success_stops_on_the_model_that_passed(tmp_path: Path, monkeypatch) -> None:
+    """--until-success: training ends at the first passing evaluation, on exactly its weights.
+    The real evaluation is flown; its result is marked a success from the second one on, as a
+    trained agent's would be (a 2k-step climb passes no real test)."""
+    from jsbsim_mxs.training import session
+
+    real, calls = session.evaluate_policy, []
+
+    def marked(*args, **kwargs):
+        result = real(*args, **kwargs)
+        calls.append(1)
+        if len(calls) >= 2:
+            for r in result.values():
+                r["success_rate"] = 1.0
+        return result
+
+    monkeypatch.setattr(session, "evaluate_policy", marked)
+    out = tmp_path / "E"
+    assert main(["train", "--preset", "E", "--steps", "4096", "--eval-every", "512",
+                 "--until-success", "--set", "ppo.n_steps=512",
+                 "--set", "train.eval_during_episodes=1", "--no-eval", "--no-progress",
+                 "--out", str(out)]) == 0
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["status"] == "finished"
+    assert meta["timesteps_done"] == meta["stopped_at_success"] == 1024
+    assert [int(r["timesteps"]) for r in runs.read_evaluations(out)] == [512, 1024]
+    assert timing.time_to_success(out)["steps"] == 1024
+    assert "until_success = true" in (out / "config.toml").read_text()
+    # The final model is the one evaluated at 1024 steps: the best model saved then.
+    import torch
+    from stable_baselines3 import PPO
+
+    final, best = PPO.load(out / "model.zip"), PPO.load(out / "best_model.zip")
+    for a, b in zip(final.policy.state_dict().values(), best.policy.state_dict().values()):
+        assert torch.equal(a, b)
+    assert (out / "checkpoints" / "ckpt_1024_steps.zip").is_file()

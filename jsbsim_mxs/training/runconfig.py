@@ -147,7 +147,7 @@ class RunConfig:
                          if (k, v) not in (("algo", "PPO"), ("lr_schedule", "constant"),
                                            ("advantage_norm", "minibatch"),
                                            ("reward_scale", ()), ("reproducible", True),
-                                           ("init_from", ""))]
+                                           ("init_from", ""), ("until_success", False))]
             else:
                 items = values.items()
             if table == "ppo":  # the published keys, then any others in name order

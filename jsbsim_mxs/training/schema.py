@@ -176,6 +176,9 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         "eval_episodes": (1, _int(0)),  # episodes of the evaluation after training; 0 skips it
         "eval_every": (20_000, _int(0)),  # steps between evaluations during training; 0: none
         "eval_during_episodes": (3, _int(1)),  # episodes per manoeuvre of each of those
+        # Stop at the first of those evaluations that passes the success test (every episode
+        # of every manoeuvre): a time-to-success measurement; written only when true
+        "until_success": (False, _BOOL),
         # The same float operations on every x86 CPU (ATen default kernels, MKL COMPATIBLE;
         # jsbsim_mxs.training.kernels); false: the machine's fastest. Written only when false
         "reproducible": (True, _BOOL),

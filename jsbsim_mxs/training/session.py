@@ -153,6 +153,8 @@ class Session:
         self.postfix: dict[str, str] = {}
         self.steps_now = start
         self.stopped = False  # True once a step has told SB3 to stop collecting
+        self.until_success = bool(cfg.train["until_success"])
+        self.succeeded: int | None = None  # steps of the passing evaluation (until_success)
 
     # metadata ------------------------------------------------------------------------------
     def wall(self) -> float:
@@ -219,6 +221,10 @@ class Session:
         self.last_eval = steps
         self.postfix["eval_success"] = f"{head['success_rate']:.2f}"
         self.postfix["eval_terminal"] = f"{head['terminal_reward_mean']:.2f}"
+        # The success test of `jsbsim-mxs results time-to-success`: every manoeuvre's row.
+        if self.until_success and all(r["success_rate"] >= 1.0 for name, r in result.items()
+                                      if name != "all"):
+            self.succeeded = steps
 
     def _log(self, model: Any, result: dict[str, dict[str, Any]], steps: int) -> None:
         from stable_baselines3.common.logger import TensorBoardOutputFormat  # heavy
@@ -277,7 +283,7 @@ class Session:
                                  **self.postfix, refresh=False)
         if self.stop.requested is not None:
             self.stopped = True
-        return not self.stopped
+        return not self.stopped and self.succeeded is None
 
     def close(self) -> None:
         if self.bar is not None:
@@ -349,12 +355,21 @@ def learn(run: Path, cfg: RunConfig, meta: dict[str, Any], model: Any, venv: Any
         print(f"interrupted at {steps:,} of {total:,} steps: saved {path.relative_to(run)}; "
               f"`jsbsim-mxs train --resume {run}` continues", file=sys.stderr)
         raise KeyboardInterrupt
+    state = None
+    if session.succeeded is not None and session.snapshot is not None and \
+            session.snapshot[0] == session.succeeded < model.num_timesteps:
+        # The passing evaluation flew the weights at that rollout's start; the one step
+        # collected since is dropped, so the run ends on exactly the model that passed.
+        model.num_timesteps, state = session.snapshot
+        session.meta["stopped_at_success"] = session.succeeded
+        print(f"first success at {session.succeeded:,} steps: stopped there "
+              "(train.until_success)", file=sys.stderr)
     steps = int(model.num_timesteps)
     session.steps_now = steps
     if session.eval_every and session.last_eval != steps and steps > start:
         session.evaluate(model, steps)
     if steps > start or not (run / runs.MODEL).is_file():
-        session.checkpoint(model, steps, rng_state(model))
+        session.checkpoint(model, steps, state or rng_state(model))
         _save_final(run, model)
     session.meta["sessions"][-1].update(status="finished", ended=now())
     session.update_meta(status="finished", timesteps_done=steps)
