@@ -156,6 +156,7 @@ def test_until_success_stops_on_the_model_that_passed(tmp_path: Path, monkeypatc
     from stable_baselines3 import PPO
 
     final, best = PPO.load(out / "model.zip"), PPO.load(out / "best_model.zip")
-    for a, b in zip(final.policy.state_dict().values(), best.policy.state_dict().values()):
+    for a, b in zip(final.policy.state_dict().values(), best.policy.state_dict().values(),
+                    strict=True):
         assert torch.equal(a, b)
     assert (out / "checkpoints" / "ckpt_1024_steps.zip").is_file()
