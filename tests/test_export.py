@@ -131,14 +131,16 @@ def test_export_writes_every_file(runs: dict[str, Path], exported: dict[str, Pat
 def test_observation_layout_is_checked_against_the_env(runs: dict[str, Path]) -> None:
     for preset, extra in (("E", {}), ("G", {}), ("E", {"air_data": True}),
                           ("G", {"air_data": True, "reduced_observation": False}),
-                          ("G", {"air_data": True, "wind_estimate": 0.25})):
+                          ("G", {"air_data": True, "wind_estimate": 0.25}),
+                          ("G", {"air_data": True, "observe_elevator": True})):
         kwargs = {**load_run_config(runs[preset]).env_kwargs(), **extra}
         env, layout = MXSEnv(**kwargs), observation_layout(kwargs)
         _check_layout(env, layout)
         names = [e["name"] for e in layout]
         if extra.get("air_data"):  # airspeed and alpha after the state, before any one-hot
             tail = (["airspeed", "alpha"] + ["wind_north", "wind_down"] * bool(extra.get(
-                "wind_estimate")) + (["is_hover", "is_descent"] if preset == "G" else []))
+                "wind_estimate")) + ["elevator"] * bool(extra.get("observe_elevator"))
+                + (["is_hover", "is_descent"] if preset == "G" else []))
             assert names[-len(tail):] == tail
         for i, j in ((0, 1), (2, 3), (4, 5), (len(layout) - 2, len(layout) - 1)):
             swapped = [dict(e) for e in layout]

@@ -95,7 +95,8 @@ SIX_DOF_STATE_ENTRIES = tuple(
     if n in ("qi", "qj", "qk", "qw") else (n, u, f, d) for n, u, f, d in STATE_ENTRIES)
 # Typical magnitudes, for the random observations the export is checked on.
 _SCALE = {"x": 30.0, "y": 1.0, "z": 15.0, "u": 12.0, "v": 1.0, "w": 6.0, "p": 1.0, "q": 3.0,
-          "r": 1.0, "airspeed": 15.0, "alpha": 0.7, "wind_north": 3.0, "wind_down": 1.0}
+          "r": 1.0, "airspeed": 15.0, "alpha": 0.7, "wind_north": 3.0, "wind_down": 1.0,
+          "elevator": 0.2}
 
 
 @dataclass
@@ -361,6 +362,12 @@ def observation_layout(env_kwargs: dict[str, Any],
                f"(gain 1 - exp(-0.01 / {tau:g}) per period, started at the first value)")
         entries += [{"name": f"wind_{d}", "unit": "m/s", "frame": "estimate",
                      "description": f"wind {d}, {law}"} for d in ("north", "down")]
+    if env_kwargs.get("observe_elevator"):
+        entries.append({"name": "elevator", "unit": "rad", "frame": "control",
+                        "description": "elevator deflection as applied now, trailing edge up "
+                                       "positive: the sum of the elevator-rate actions x 0.01 s "
+                                       "from the start's deflection, held within +-30 deg (the "
+                                       "flight computer's own integrator)"})
     for m in env_kwargs.get("manoeuvres") or ():
         entries.append({"name": f"is_{m}", "unit": "1", "frame": "one-hot",
                         "description": f"1.0 when the demanded manoeuvre is {m}, else 0.0"})
@@ -383,7 +390,7 @@ def _check_layout(env: Any, layout: list[dict[str, Any]]) -> None:
     state = dict(zip((e[0] for e in STATE_ENTRIES), env.sim.state(), strict=True))
     north, down = info["wind"]
     values = {**state, "airspeed": info["airspeed"], "alpha": info["alpha"],
-              "wind_north": north, "wind_down": down}
+              "wind_north": north, "wind_down": down, "elevator": info["elevator"]}
     values.update({f"is_{m}": float(m == info["manoeuvre"]) for m in env.manoeuvre_names})
     for e in layout:
         want, got = np.float32(values[e["name"]]), obs[e["index"]]

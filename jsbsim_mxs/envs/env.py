@@ -22,9 +22,11 @@ the 7-state `(x, z, u, w, qj, qw, q)`. Body velocities are ground-relative. `air
 appends `(airspeed, alpha)` (m/s, rad; air-relative, what a pitot and a vane measure), which
 wind separates from the body velocities; `wind_estimate=τ` (with air data) then appends
 `(wind_north, wind_down)`, the wind a flight computer estimates from those sensed elements
-(ground minus air velocity in north-down axes, low-passed with time constant τ s). With several
-`manoeuvres`, a one-hot of the demanded
-one is appended last (in the order given). A seeded reset restarts the alternation at the first.
+(ground minus air velocity in north-down axes, low-passed with time constant τ s);
+`observe_elevator=True` then appends the elevator deflection (rad) as applied, the integral of
+the rate actions, which the state does not show (no sensor error: the computer's own sum).
+With several `manoeuvres`, a one-hot of the demanded one is appended last (in the order
+given). A seeded reset restarts the alternation at the first.
 `env.observation_names` lists the elements in order.
 
 ## Rewards and ends
@@ -206,7 +208,8 @@ class MXSEnv(gym.Env):
                  airframe_randomisation: Mapping[str, Any] | None = None,
                  latency: int | Sequence[int] = 0, sensor_noise: float = 0.0,
                  sensor_bias: float = 0.0, condition: str = "", spin_lead: float = 0.0,
-                 wind_estimate: float = 0.0, render_mode: str | None = None,
+                 wind_estimate: float = 0.0, observe_elevator: bool = False,
+                 render_mode: str | None = None,
                  root: str | None = None, **reward_params: Any) -> None:
         # Everything needed to rebuild this env (pickling, subprocess workers).
         self._kwargs: dict[str, Any] = {
@@ -222,7 +225,8 @@ class MXSEnv(gym.Env):
                            ("airframe_randomisation", airframe_randomisation),
                            ("latency", latency), ("sensor_noise", sensor_noise),
                            ("sensor_bias", sensor_bias), ("condition", condition),
-                           ("spin_lead", spin_lead), ("wind_estimate", wind_estimate)):
+                           ("spin_lead", spin_lead), ("wind_estimate", wind_estimate),
+                           ("observe_elevator", observe_elevator)):
             if value not in (None, 0, 0.0, "", {}):
                 self._kwargs[key] = value
         named = opts.expand_condition({
@@ -244,6 +248,7 @@ class MXSEnv(gym.Env):
         if self.wind_tau and not (self.air_data and not self.lateral):
             raise ValueError("wind_estimate needs air_data = true and MXS-v0 (it estimates the "
                              "wind in the vertical plane from the sensed air data)")
+        self.observe_elevator = o["observe_elevator"].check(observe_elevator)
         self.actuator = o["actuator"].check(actuator)
         self.max_steps = int(max_steps)
         self.dt = physics.CONTROL_DT
@@ -318,6 +323,10 @@ class MXSEnv(gym.Env):
             low = np.concatenate([low, [-MAX_VELOCITY] * 2])
             high = np.concatenate([high, [MAX_VELOCITY] * 2])
             obs_names += ["wind_north", "wind_down"]
+        if self.observe_elevator:
+            low = np.concatenate([low, [-MAX_ELEVATOR]])
+            high = np.concatenate([high, [MAX_ELEVATOR]])
+            obs_names.append("elevator")
         if self.multi:
             low = np.concatenate([low, np.zeros(len(names))])
             high = np.concatenate([high, np.ones(len(names))])
@@ -426,7 +435,7 @@ class MXSEnv(gym.Env):
         return Simulator(root)
 
     def _observe(self, s: list[float], air: tuple[float, float] | None = None) -> np.ndarray:
-        if not (self.reduced or self.multi or self.air_data):
+        if not (self.reduced or self.multi or self.air_data or self.observe_elevator):
             return np.array(s, dtype=np.float32)
         core = [s[i] for i in REDUCED] if self.reduced else list(s)
         if self.air_data:
@@ -434,6 +443,8 @@ class MXSEnv(gym.Env):
             core += [math.sqrt(ua * ua + s[4] * s[4] + wa * wa), math.atan2(wa, ua)]
         if self.wind_tau:
             core += [0.0, 0.0]  # filled from the sensed values (_estimate_wind)
+        if self.observe_elevator:  # the flight computer's own integrator: no sensor error
+            core.append(self._elevator)
         if self.multi:
             core += [1.0 if n == self._current else 0.0 for n in self.manoeuvre_names]
         return np.array(core, dtype=np.float32)

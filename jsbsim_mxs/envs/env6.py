@@ -97,6 +97,10 @@ class MXS6Env(MXSEnv):
         low = -high
         if self.air_data:
             low[-3] = 0.0
+        if self.observe_elevator:
+            low = np.concatenate([low, [-MAX_ELEVATOR]])
+            high = np.concatenate([high, [MAX_ELEVATOR]])
+            names.append("elevator")
         if self.multi:
             low = np.concatenate([low, np.zeros(len(self.manoeuvre_names))])
             high = np.concatenate([high, np.ones(len(self.manoeuvre_names))])
@@ -133,13 +137,15 @@ class MXS6Env(MXSEnv):
         return start
 
     def _observe(self, s: list[float], air: Any = None) -> np.ndarray:
-        if not (self.multi or self.air_data):
+        if not (self.multi or self.air_data or self.observe_elevator):
             return np.array(s, dtype=np.float32)
         core = list(s)
         if self.air_data:
             ua, va, wa = self.sim.air_velocity3()
             speed = math.sqrt(ua * ua + va * va + wa * wa)
             core += [speed, math.atan2(wa, ua), math.atan2(va, math.hypot(ua, wa))]
+        if self.observe_elevator:  # aileron and rudder are the actions themselves
+            core.append(self._elevator)
         if self.multi:
             core += [1.0 if n == self._current else 0.0 for n in self.manoeuvre_names]
         return np.array(core, dtype=np.float32)

@@ -247,6 +247,10 @@ OPTIONS: tuple[Option, ...] = (
            "minus air velocity low-passed with this time constant; 0: off",
            f"a number in 0..{MAX_WIND_TAU:g} (s)",
            lambda v: _is_num(v) and 0 <= v <= MAX_WIND_TAU, float, unit="s", optional=True),
+    Option("observe_elevator", False, "observation", "append the elevator deflection (rad, "
+           "trailing edge up +) as applied now: the integral of the elevator-rate actions, "
+           "the one state the action moves that the observation does not otherwise hold",
+           "true or false", _flag, bool, optional=True),
     Option("actuator", False, "physics", "route the elevator through the servo model (lag "
            "and rate limit)", "true or false", _flag, bool, optional=True),
     Option("wind", {}, "disturbance", "steady wind, 1-cosine gust and MIL-spec turbulence in "
