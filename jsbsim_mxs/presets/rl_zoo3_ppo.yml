@@ -138,6 +138,23 @@ jsbsim_mxs/RunC-v0:  # Run C: hover
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
 
+jsbsim_mxs/RunC-fast-v0:  # Run C fast: hover, eight envs, minibatch 256, observations normalised, gae_lambda 0.99, learning rate 1e-3 falling linearly to 0, best evaluated model kept
+  n_envs: 8
+  n_timesteps: 750000
+  policy: 'MlpPolicy'
+  learning_rate: 'lin_0.001'
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.999
+  gae_lambda: 0.99
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  normalize: "dict(norm_obs=True, norm_reward=False, clip_obs=10.0, clip_reward=10.0, epsilon=1e-08)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh)"
+
 jsbsim_mxs/RunC-moderate-v0:  # Run C-moderate: transition to hover, trained in moderate turbulence only (a specialist)
   n_envs: 8
   n_timesteps: 2000000

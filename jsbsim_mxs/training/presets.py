@@ -20,7 +20,7 @@ PRESETS = tuple(sorted(p.stem for p in PRESET_DIR.glob("*.toml")))
 # controller: model.zip, or best_model.zip for the best evaluation during training);
 # docs/RESULTS.md, "Recipes".
 RECIPES = {"A": ("A-recipe", "best_model.zip"), "B": ("B-fast", "best_model.zip"),
-           "C": ("C-recipe", "best_model.zip"), "D": ("D-fast", "model.zip"),
+           "C": ("C-fast", "best_model.zip"), "D": ("D-fast", "model.zip"),
            "E": ("E-recipe", "best_model.zip"), "F": ("F-recipe", "best_model.zip"),
            "G": ("G-recipe", "best_model.zip")}
 
