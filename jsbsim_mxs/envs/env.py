@@ -319,18 +319,7 @@ class MXSEnv(gym.Env):
         low = -high
         if self.air_data:
             low[-2] = 0.0
-        if self.wind_tau:
-            low = np.concatenate([low, [-MAX_VELOCITY] * 2])
-            high = np.concatenate([high, [MAX_VELOCITY] * 2])
-            obs_names += ["wind_north", "wind_down"]
-        if self.observe_elevator:
-            low = np.concatenate([low, [-MAX_ELEVATOR]])
-            high = np.concatenate([high, [MAX_ELEVATOR]])
-            obs_names.append("elevator")
-        if self.multi:
-            low = np.concatenate([low, np.zeros(len(names))])
-            high = np.concatenate([high, np.ones(len(names))])
-            obs_names += [f"is_{n}" for n in names]
+        low, high = self._tail_spaces(low, high, obs_names, names)
         #: The observation vector's element names, in order.
         self.observation_names = tuple(obs_names)
         if self.wind_tau:
@@ -349,6 +338,31 @@ class MXSEnv(gym.Env):
                                                 dtype=np.float32)
         self.action_space = gym.spaces.Box(np.array([-MAX_RATE, 0.0], np.float32),
                                            np.array([MAX_RATE, 1.0], np.float32), dtype=np.float32)
+
+    def _tail_spaces(self, low: np.ndarray, high: np.ndarray, obs_names: list[str],
+                     manoeuvres: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds and names (appended to `obs_names`) of what follows the state and air data,
+        in both aircraft: the wind estimate, the elevator, the one-hot (as `_observe_tail`)."""
+        extra: list[tuple[str, float, float]] = []
+        if self.wind_tau:
+            extra += [(n, -MAX_VELOCITY, MAX_VELOCITY) for n in ("wind_north", "wind_down")]
+        if self.observe_elevator:
+            extra.append(("elevator", -MAX_ELEVATOR, MAX_ELEVATOR))
+        if self.multi:
+            extra += [(f"is_{n}", 0.0, 1.0) for n in manoeuvres]
+        obs_names += [n for n, _, _ in extra]
+        return (np.concatenate([low, [lo for _, lo, _ in extra]]),
+                np.concatenate([high, [hi for _, _, hi in extra]]))
+
+    def _observe_tail(self, core: list[float]) -> np.ndarray:
+        """`core` (state and air data) with the elements of `_tail_spaces` appended."""
+        if self.wind_tau:
+            core += [0.0, 0.0]  # filled from the sensed values (_estimate_wind)
+        if self.observe_elevator:  # the flight computer's own integrator: no sensor error
+            core.append(self._elevator)
+        if self.multi:
+            core += [1.0 if n == self._current else 0.0 for n in self.manoeuvre_names]
+        return np.array(core, dtype=np.float32)
 
     def __getstate__(self) -> dict[str, Any]:
         # JSBSim cannot be pickled: a copy is rebuilt from the constructor arguments (a fresh
@@ -441,13 +455,7 @@ class MXSEnv(gym.Env):
         if self.air_data:
             ua, wa = air if air is not None else self.sim.air_velocity(s)
             core += [math.sqrt(ua * ua + s[4] * s[4] + wa * wa), math.atan2(wa, ua)]
-        if self.wind_tau:
-            core += [0.0, 0.0]  # filled from the sensed values (_estimate_wind)
-        if self.observe_elevator:  # the flight computer's own integrator: no sensor error
-            core.append(self._elevator)
-        if self.multi:
-            core += [1.0 if n == self._current else 0.0 for n in self.manoeuvre_names]
-        return np.array(core, dtype=np.float32)
+        return self._observe_tail(core)
 
     def _info(self, s: list[float], terms: dict[str, float], reason: str | None,
               diverged: bool, airspeed: float | None = None,

@@ -97,14 +97,7 @@ class MXS6Env(MXSEnv):
         low = -high
         if self.air_data:
             low[-3] = 0.0
-        if self.observe_elevator:
-            low = np.concatenate([low, [-MAX_ELEVATOR]])
-            high = np.concatenate([high, [MAX_ELEVATOR]])
-            names.append("elevator")
-        if self.multi:
-            low = np.concatenate([low, np.zeros(len(self.manoeuvre_names))])
-            high = np.concatenate([high, np.ones(len(self.manoeuvre_names))])
-            names += [f"is_{n}" for n in self.manoeuvre_names]
+        low, high = self._tail_spaces(low, high, names, self.manoeuvre_names)
         self.observation_names = tuple(names)
         self.observation_space = gym.spaces.Box(low.astype(np.float32), high.astype(np.float32),
                                                 dtype=np.float32)
@@ -144,11 +137,7 @@ class MXS6Env(MXSEnv):
             ua, va, wa = self.sim.air_velocity3()
             speed = math.sqrt(ua * ua + va * va + wa * wa)
             core += [speed, math.atan2(wa, ua), math.atan2(va, math.hypot(ua, wa))]
-        if self.observe_elevator:  # aileron and rudder are the actions themselves
-            core.append(self._elevator)
-        if self.multi:
-            core += [1.0 if n == self._current else 0.0 for n in self.manoeuvre_names]
-        return np.array(core, dtype=np.float32)
+        return self._observe_tail(core)  # elevator only: aileron and rudder are the actions
 
     def _info(self, s: list[float], terms: dict[str, float], reason: str | None,
               diverged: bool, airspeed: float | None = None,
