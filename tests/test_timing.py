@@ -160,3 +160,12 @@ def test_until_success_stops_on_the_model_that_passed(tmp_path: Path, monkeypatc
                     strict=True):
         assert torch.equal(a, b)
     assert (out / "checkpoints" / "ckpt_1024_steps.zip").is_file()
+
+
+def test_until_success_without_evaluations_is_refused(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "E"
+    assert main(["train", "--preset", "E", "--until-success", "--eval-every", "0",
+                 "--out", str(out)]) != 0
+    err = capsys.readouterr().err
+    assert "train.until_success" in err and "train.eval_every > 0" in err
+    assert "Traceback" not in err and not out.exists()

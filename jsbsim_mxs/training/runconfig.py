@@ -251,6 +251,9 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     if env["manoeuvre"] is None and not env["manoeuvres"]:
         fail("env.manoeuvre (or a non-empty env.manoeuvres) is required")
     _resolve_manoeuvres(env, raw.get("env", {}), base, fail, folder)
+    if tables["train"]["until_success"] and not tables["train"]["eval_every"]:
+        fail("train.until_success stops at an evaluation during training: it needs "
+             "train.eval_every > 0")
     if tables["train"]["advantage_norm"] == "per_manoeuvre":
         _check_per_manoeuvre(tables, fail, "train.advantage_norm = 'per_manoeuvre'")
         if "normalize_advantage" in tables["ppo"]:
