@@ -8,7 +8,7 @@ episode: when the rotation stopped (every body rate below 0.5 rad/s) and the hei
 how the episode ended, the bank, pitch and height lost at the end. With `--run RUN` (one or
 more trained spin_recovery runs; `--best` for best_model.zip) each run's deterministic policy
 flies the same starts instead, and its recoveries and median height lost are printed beside
-the baseline's.
+the baseline's, then how many of the run's training episodes recovered (its monitor/ logs).
 With `--scan` every checkpoint of each run (and its best and final models) flies the starts
 instead, one line each: model selection on starts of your choosing (use a `--seed` other than
 the test starts', e.g. 2 for validation, then fly the chosen model on seed 1 with `--model`).
@@ -19,7 +19,9 @@ Usage: python tools/spin_recovery_baseline.py [--episodes 20] [--seed 1] [--run 
 from __future__ import annotations
 
 import argparse
+import csv
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -57,7 +59,6 @@ def _summary(rows: list[dict[str, object]]) -> str:
 
 def _run_env(run: str):
     """A trained spin_recovery run's env (MXS6-v0), as its policy is flown."""
-    from pathlib import Path
 
     from jsbsim_mxs.training import runs
 
@@ -69,7 +70,6 @@ def _run_env(run: str):
 
 def _policy(run: str, model: str):
     """The deterministic action of a trained run's `model` (a file in the run folder)."""
-    from pathlib import Path
 
     from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
     from jsbsim_mxs.training import runs
@@ -81,7 +81,6 @@ def _policy(run: str, model: str):
 def _models(run: str, args: argparse.Namespace) -> list[str]:
     """The model files of `run` to fly: one, or with --scan its checkpoints by steps, then its
     best and final models."""
-    from pathlib import Path
 
     from jsbsim_mxs.training import runs
 
@@ -89,6 +88,26 @@ def _models(run: str, args: argparse.Namespace) -> list[str]:
         return [args.model or (runs.BEST_MODEL if args.best else runs.MODEL)]
     return ([f"{runs.CHECKPOINTS}/{p.name}" for _, p in runs.list_checkpoints(Path(run))]
             + [runs.BEST_MODEL, runs.MODEL])
+
+
+def _trained(run: str) -> str:
+    """How many of the run's training episodes recovered, from SB3's Monitor logs (monitor/:
+    one CSV per env, a JSON comment line, then r, l, t, ..., success)."""
+    from jsbsim_mxs.training.runs import MONITOR, RunError
+
+    files = sorted((Path(run) / MONITOR).glob("*.monitor.csv"))
+    if not files:
+        return "no monitor logs"
+    ok = n = 0
+    for f in files:
+        lines = f.read_text(encoding="utf-8").splitlines()[1:]
+        try:
+            for row in csv.DictReader(lines):
+                n += 1
+                ok += row["success"] == "True"
+        except (KeyError, csv.Error) as exc:
+            raise RunError(f"{f}: not an episode log with a success column ({exc})") from None
+    return f"{ok:,} of {n:,}"
 
 
 def main() -> None:
@@ -118,6 +137,7 @@ def main() -> None:
                     flown = [fly(run_env, st, args.seed + k, policy)
                              for k, st in enumerate(starts)]
                     print(f"{run} {model}: {_summary(flown)}", flush=True)
+                print(f"{run} training episodes recovered: {_trained(run)}", flush=True)
             except RunError as exc:
                 raise SystemExit(f"spin_recovery_baseline: {exc}") from None
         return
