@@ -343,3 +343,21 @@ def test_the_robust_bar_names_each_level_short_of_it():
     assert robustness.bar_misses(result) == {"climb": []}
     with pytest.raises(robustness.LadderError, match="no level 'outdoor'"):
         robustness.bar_misses({"manoeuvres": ["climb"], "levels": result["levels"][:3]})
+
+
+def test_six_dof_sensor_errors_follow_its_own_layout():
+    """MXS6-v0 observes beta as well: its sensor errors are drawn for its own elements (they
+    were once drawn for MXS-v0's layout, and a 6-DoF flight with air data and noise failed)."""
+    from jsbsim_mxs.envs.env6 import MXS6Env
+
+    env = MXS6Env("roll", air_data=True, sensor_noise=1.0, sensor_bias=1.0,
+                  observe_elevator=True)
+    names = env.observation_names
+    assert len(env._sensor_sigma) == len(env._bias_sigma) == len(names) == 17
+    sigma = dict(zip(names, env._sensor_sigma, strict=True))
+    assert sigma["airspeed"] > 0 and sigma["alpha"] > 0 and sigma["elevator"] == 0
+    obs, info = env.reset(seed=0)
+    for _ in range(20):
+        obs, *_, info = env.step(np.zeros(4, np.float32))
+        assert env.observation_space.contains(obs)
+    assert obs[-1] == pytest.approx(info["elevator"], abs=1e-7)  # the elevator stays exact

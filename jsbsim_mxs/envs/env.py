@@ -311,14 +311,7 @@ class MXSEnv(gym.Env):
     def _init_spaces(self, names: tuple[str, ...]) -> None:
         """The observation (state, air data, one-hot) and action spaces, and the sensor errors'
         per-element sigmas."""
-        high = _HIGH[list(REDUCED)] if self.reduced else _HIGH
-        obs_names = [STATE_NAMES[i] for i in REDUCED] if self.reduced else list(STATE_NAMES)
-        if self.air_data:
-            high = np.concatenate([high, [MAX_AIRSPEED * 2, math.pi]])
-            obs_names += ["airspeed", "alpha"]
-        low = -high
-        if self.air_data:
-            low[-2] = 0.0
+        low, high, obs_names = self._core_spaces()
         low, high = self._tail_spaces(low, high, obs_names, names)
         #: The observation vector's element names, in order.
         self.observation_names = tuple(obs_names)
@@ -338,6 +331,18 @@ class MXSEnv(gym.Env):
                                                 dtype=np.float32)
         self.action_space = gym.spaces.Box(np.array([-MAX_RATE, 0.0], np.float32),
                                            np.array([MAX_RATE, 1.0], np.float32), dtype=np.float32)
+
+    def _core_spaces(self) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """Bounds and names of the state and the air data (MXS6-v0 has its own)."""
+        high = _HIGH[list(REDUCED)] if self.reduced else _HIGH
+        obs_names = [STATE_NAMES[i] for i in REDUCED] if self.reduced else list(STATE_NAMES)
+        if self.air_data:
+            high = np.concatenate([high, [MAX_AIRSPEED * 2, math.pi]])
+            obs_names += ["airspeed", "alpha"]
+        low = -high
+        if self.air_data:
+            low[-2] = 0.0
+        return low, high, obs_names
 
     def _tail_spaces(self, low: np.ndarray, high: np.ndarray, obs_names: list[str],
                      manoeuvres: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:

@@ -89,6 +89,15 @@ class MXS6Env(MXSEnv):
         self.max_aileron, self.max_rudder = _lateral_limits()
         super().__init__(manoeuvre, **kwargs)
         self._kwargs = {"manoeuvre": manoeuvre, **kwargs}
+        self.action_space = gym.spaces.Box(
+            np.array([-MAX_RATE, 0.0, -self.max_aileron, -self.max_rudder], np.float32),
+            np.array([MAX_RATE, 1.0, self.max_aileron, self.max_rudder], np.float32),
+            dtype=np.float32)
+        self._aileron = self._rudder = 0.0
+
+    def _core_spaces(self) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        # The full 13-state, and sideslip in the air data; so the sensor errors, the tail and
+        # the observation space are built on this layout once.
         high = _HIGH.copy()
         names = list(STATE_NAMES)
         if self.air_data:
@@ -97,16 +106,7 @@ class MXS6Env(MXSEnv):
         low = -high
         if self.air_data:
             low[-3] = 0.0
-        low, high = self._tail_spaces(low, high, names, self.manoeuvre_names)
-        self.observation_names = tuple(names)
-        self.observation_space = gym.spaces.Box(low.astype(np.float32), high.astype(np.float32),
-                                                dtype=np.float32)
-        self.action_space = gym.spaces.Box(
-            np.array([-MAX_RATE, 0.0, -self.max_aileron, -self.max_rudder], np.float32),
-            np.array([MAX_RATE, 1.0, self.max_aileron, self.max_rudder], np.float32),
-            dtype=np.float32)
-        self._obs = np.zeros(len(high), np.float32)
-        self._aileron = self._rudder = 0.0
+        return low, high, names
 
     # --- hooks of MXS-v0 -----------------------------------------------------------------------
     def _make_simulator(self, root: str | None) -> Simulator:
