@@ -169,3 +169,14 @@ def test_until_success_without_evaluations_is_refused(tmp_path: Path, capsys) ->
     err = capsys.readouterr().err
     assert "train.until_success" in err and "train.eval_every > 0" in err
     assert "Traceback" not in err and not out.exists()
+
+
+def test_success_test_asks_every_manoeuvre_and_skips_the_summary() -> None:
+    from jsbsim_mxs.envs.episodes import all_succeeded
+
+    hover, descent = {"success_rate": 1.0}, {"success_rate": 0.5}
+    assert all_succeeded({"hover": hover, "all": {"success_rate": 0.0}})
+    # The summary's mean can be high while one manoeuvre fails.
+    assert not all_succeeded({"hover": hover, "descent": descent, "all": {"success_rate": 1.0}})
+    assert not all_succeeded({"all": {"success_rate": 1.0}})
+    assert all_succeeded({0: {"success_rate": "1.0"}, 1: {"success_rate": "1.0"}})  # csv rows

@@ -150,3 +150,12 @@ def evaluate_policy(policy: Any, env: Any, *, episodes: int, seed: int = 0,
 def headline(result: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """The numbers that rank evaluations: the "all" entry, or the single manoeuvre's."""
     return result.get("all") or next(iter(result.values()))
+
+
+def all_succeeded(rows: dict[Any, Any]) -> bool:
+    """The success test of an evaluation: every episode of every manoeuvre it flew succeeded.
+
+    `rows` maps manoeuvre to its numbers (an evaluation result or evaluations.csv's rows); the
+    "all" summary is skipped, it averages the others."""
+    rates = [float(r["success_rate"]) for name, r in rows.items() if name != "all"]
+    return bool(rates) and all(x >= 1.0 for x in rates)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from ..envs.episodes import evaluate_policy, headline
+from ..envs.episodes import all_succeeded, evaluate_policy, headline
 from ..files import make_folder
 from . import algorithms, normalize, rewardscale, runs
 from .algorithms import OFF_POLICY
@@ -221,9 +221,8 @@ class Session:
         self.last_eval = steps
         self.postfix["eval_success"] = f"{head['success_rate']:.2f}"
         self.postfix["eval_terminal"] = f"{head['terminal_reward_mean']:.2f}"
-        # The success test of `jsbsim-mxs results time-to-success`: every manoeuvre's row.
-        if self.until_success and all(r["success_rate"] >= 1.0 for name, r in result.items()
-                                      if name != "all"):
+        # The success test of `jsbsim-mxs results time-to-success`.
+        if self.until_success and all_succeeded(result):
             self.succeeded = steps
 
     def _log(self, model: Any, result: dict[str, dict[str, Any]], steps: int) -> None:
