@@ -314,3 +314,22 @@ def test_the_ladders_in_docs_load_and_fly_what_they_say() -> None:
                 speed = float(lv.name.split()[1])
                 sign = -1.0 if lv.name.startswith("headwind") else 1.0
                 assert lv.wind["steady"]["north"] == sign * speed, (f.name, lv.name)
+
+
+def test_table_names_an_unknown_model_suffix(run: Path, tmp_path: Path,
+                                             capsys: pytest.CaptureFixture) -> None:
+    capsys.readouterr()
+    assert main([*TABLE, "--name", "t", "--group", "g", f"{run}@last", "--figures",
+                 str(tmp_path / "fig")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{run}@last" in err and "RUN@best" in err, err
+    assert not (tmp_path / "fig").exists()
+
+
+def test_run_spec_is_the_folder_and_which_model() -> None:
+    from jsbsim_mxs.training import runs
+
+    assert runs.parse_run_spec("runs/a@best") == (Path("runs/a"), True)
+    assert runs.parse_run_spec("runs/a") == (Path("runs/a"), False)
+    with pytest.raises(runs.RunError, match="x@final"):
+        runs.parse_run_spec("x@final")

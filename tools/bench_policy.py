@@ -22,11 +22,14 @@ import os
 import platform
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from jsbsim_mxs.usage import run_tool
 
 NETWORKS = {"E": "2x64 (published, run E)", "G": "3x64 (runs F/G)"}
 
@@ -206,4 +209,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

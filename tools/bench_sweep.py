@@ -21,6 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from jsbsim_mxs.usage import run_tool
+
 SWEEP = """
 description = "bench: preset E, {steps} steps, fixed settings"
 presets = ["E"]
@@ -94,4 +96,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_tool(main))

@@ -26,11 +26,13 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import time
 
 import numpy as np
 
 from jsbsim_mxs.training import kernels
+from jsbsim_mxs.usage import run_tool
 
 
 def _null_env(spaces_from):
@@ -187,4 +189,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

@@ -12,9 +12,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 
 from jsbsim_mxs.aero.fits import load_fits
 from jsbsim_mxs.aero.sixdof import ModeReport, lateral_modes, rate_sensitivity
+from jsbsim_mxs.usage import run_tool
 
 IXZ_GUESS = 0.005  # kg m^2: about 0.1 sqrt(Ixx Izz), a generous bound for this airframe
 
@@ -94,4 +96,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

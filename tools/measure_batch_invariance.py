@@ -11,6 +11,7 @@ how many episodes came out identical and the largest terminal-reward difference.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from jsbsim_mxs.envs.env import MXSEnv
@@ -18,6 +19,7 @@ from jsbsim_mxs.evaluation import robustness
 from jsbsim_mxs.evaluation.evaluate import fly_episode, load_model
 from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
 from jsbsim_mxs.training.train import load_run_config
+from jsbsim_mxs.usage import run_tool
 
 
 class SB3Batch:
@@ -60,4 +62,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

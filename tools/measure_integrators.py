@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 import numpy as np
 
 from jsbsim_mxs.aero.fits import load_fits
 from jsbsim_mxs.flight import fidelity
 from jsbsim_mxs.flight.sim import Simulator
+from jsbsim_mxs.usage import run_tool
 
 NAMES = {1: "Euler", 2: "trapezoidal", 3: "AB2", 4: "AB3", 5: "AB4"}
 
@@ -60,4 +62,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

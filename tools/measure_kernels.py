@@ -25,6 +25,8 @@ import time
 import zipfile
 from pathlib import Path
 
+from jsbsim_mxs.usage import run_tool
+
 ROOT = Path(__file__).resolve().parents[1]
 OFF = {"train.reproducible": False}
 # label -> (environment, config overrides, child flags)
@@ -119,4 +121,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

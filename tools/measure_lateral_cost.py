@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -16,6 +17,7 @@ from pathlib import Path
 from jsbsim_mxs.aero import xml
 from jsbsim_mxs.aero.fits import load_fits
 from jsbsim_mxs.flight.sim import Simulator, Start
+from jsbsim_mxs.usage import run_tool
 
 FRAMES = 400
 
@@ -54,4 +56,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

@@ -6,8 +6,11 @@ point 100 m away along the ground (the planet's curvature). Usage: python tools/
 
 from __future__ import annotations
 
+import sys
+
 from jsbsim_mxs.aero import physics
 from jsbsim_mxs.flight.sim import FT, Simulator, Start
+from jsbsim_mxs.usage import run_tool
 
 
 def main() -> None:
@@ -24,4 +27,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

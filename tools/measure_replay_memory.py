@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from jsbsim_mxs.aero.fits import load_fits
+from jsbsim_mxs.usage import run_tool
 
 
 def main() -> int:
@@ -46,4 +47,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_tool(main))

@@ -38,6 +38,7 @@ from jsbsim_mxs.envs.episodes import evaluate_policy, headline
 from jsbsim_mxs.training import runs
 from jsbsim_mxs.training.config import load_preset
 from jsbsim_mxs.training.train import resume_run, train
+from jsbsim_mxs.usage import run_tool
 
 
 def _weights(run: Path) -> dict[str, np.ndarray]:
@@ -160,4 +161,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_tool(main))

@@ -14,6 +14,7 @@ import json
 import sys
 
 from jsbsim_mxs.flight.turbulence import measure
+from jsbsim_mxs.usage import run_tool
 
 
 def main() -> int:
@@ -40,4 +41,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_tool(main))

@@ -21,6 +21,7 @@ import numpy as np
 
 from jsbsim_mxs.policy import PRETRAINED_DIR, load_pretrained
 from jsbsim_mxs.training.config import load_config
+from jsbsim_mxs.usage import run_tool
 
 
 def main() -> int:
@@ -61,4 +62,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_tool(main))

@@ -14,11 +14,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from jsbsim_mxs.envs.env import MXSEnv
+from jsbsim_mxs.usage import run_tool
 
 PERCH = f"{Path(__file__).resolve().parent.parent / 'examples' / 'perch.py'}:Perch"
 
@@ -82,4 +84,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

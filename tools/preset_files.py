@@ -15,6 +15,7 @@ import sys
 
 from jsbsim_mxs.files import write_atomic
 from jsbsim_mxs.training.config import ENV_IDS_FILE, RL_ZOO3_FILE, env_ids_json, rl_zoo3_yaml
+from jsbsim_mxs.usage import run_tool
 
 
 def main() -> int:
@@ -36,4 +37,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_tool(main))

@@ -12,12 +12,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from jsbsim_mxs.envs.env6 import MXS6Env
 from jsbsim_mxs.plots.plots3d import plot_flight_3d
+from jsbsim_mxs.usage import run_tool
 
 AILERON_STEPS = 105  # 1.05 s: one turn at the roll rate full aileron gives
 
@@ -61,4 +63,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_tool(main))

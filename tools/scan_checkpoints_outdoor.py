@@ -24,6 +24,7 @@ import numpy as np
 from jsbsim_mxs.evaluation import robustness as rb
 from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
 from jsbsim_mxs.training import runs
+from jsbsim_mxs.usage import run_tool
 
 
 def main() -> int:
@@ -62,4 +63,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_tool(main))

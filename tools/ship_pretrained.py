@@ -18,6 +18,7 @@ from pathlib import Path
 from jsbsim_mxs.deploy.export import ExportError
 from jsbsim_mxs.deploy.pretrained import PretrainedError, provenance, ship
 from jsbsim_mxs.training.runs import RunError
+from jsbsim_mxs.usage import run_tool
 
 
 def main() -> int:
@@ -37,4 +38,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_tool(main))

@@ -21,12 +21,14 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from jsbsim_mxs.envs.env6 import MXS6Env
 from jsbsim_mxs.flight.spin import spin_starts, standard_recovery
+from jsbsim_mxs.usage import run_tool
 
 
 def fly(env: MXS6Env, start: dict[str, float], seed: int, policy=None) -> dict[str, object]:
@@ -155,4 +157,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import tempfile
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from jsbsim_mxs.aero.fits import load_fits
 from jsbsim_mxs.aero.lateral import LateralModel
 from jsbsim_mxs.flight.sim import Simulator
 from jsbsim_mxs.flight.spin import SpinInputs, SpinResult, fly_spin, variant_root
+from jsbsim_mxs.usage import run_tool
 
 ELEVATORS = (0.2, 0.3, 0.4, 0.5, 0.6, 1.0)
 AILERONS = (0.0, 1.0, -1.0)
@@ -99,4 +101,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

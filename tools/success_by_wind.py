@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ import numpy as np
 from jsbsim_mxs.evaluation import robustness
 from jsbsim_mxs.evaluation.lockstep import DeterministicPolicy
 from jsbsim_mxs.training import runs
+from jsbsim_mxs.usage import run_tool
 
 
 def fly(run: Path, model: str, level_name: str, episodes: int, seed: int) -> list[dict]:
@@ -58,12 +60,9 @@ def main() -> None:
     a = ap.parse_args()
     if a.episodes < 1:
         raise SystemExit(f"success_by_wind: --episodes must be at least 1, got {a.episodes}")
-    path, at, which = a.run.partition("@")
-    if at and which != "best":
-        raise SystemExit(f"success_by_wind: {a.run}: only RUN@best names another model")
-    model = runs.BEST_MODEL if which == "best" else runs.MODEL
     try:
-        rows = fly(Path(path), model, a.level, a.episodes, a.seed)
+        path, best = runs.parse_run_spec(a.run)
+        rows = fly(path, runs.BEST_MODEL if best else runs.MODEL, a.level, a.episodes, a.seed)
     except runs.RunError as exc:
         raise SystemExit(f"success_by_wind: {exc}") from None
     wind = np.array([r["wind"] for r in rows])
@@ -86,4 +85,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_tool(main))

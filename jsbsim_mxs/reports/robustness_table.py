@@ -169,8 +169,8 @@ def main(argv: list[str] | None = None, prog: str | None = None,
                 raise ToolError(f"--group {label}: give the group's run folders after its label")
             if label in spec:
                 raise ToolError(f"--group {label}: the label is used twice")
-            spec[label] = [(Path(r.removesuffix("@best")), args.best or r.endswith("@best"))
-                           for r in runs]
+            parsed = [run_folders.parse_run_spec(r) for r in runs]
+            spec[label] = [(path, args.best or best) for path, best in parsed]
         levels = (robustness.load_levels(args.levels) if args.levels
                   else robustness.DEFAULT_LADDER)
         groups = {label: [load_or_fly(r, levels, args.episodes, args.seed, args.levels,
@@ -195,7 +195,7 @@ def main(argv: list[str] | None = None, prog: str | None = None,
         png = plot_comparison(groups, title=f"Robustness over the ladder: "
                                             f"{' vs '.join(groups)} ({args.episodes} episodes "
                                             "per level and run)")
-    except (ToolError, robustness.LadderError) as exc:
+    except (ToolError, robustness.LadderError, run_folders.RunError) as exc:
         print(f"robustness_table: error: {exc}", file=sys.stderr)
         return 2
     write_atomic(figure, png)

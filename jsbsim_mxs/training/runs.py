@@ -207,6 +207,15 @@ def clear_for_restart(run: Path) -> None:
         tmp.unlink(missing_ok=True)
 
 
+def parse_run_spec(text: str) -> tuple[Path, bool]:
+    """`RUN` or `RUN@best` (that run's best_model.zip) as the folder and whether it is the best
+    model; any other `@` suffix is a RunError naming it."""
+    path, at, which = text.rpartition("@") if "@" in text else (text, "", "")
+    if at and which != "best":
+        raise RunError(f"{text}: only RUN@best names another model than RUN's model.zip")
+    return Path(path), bool(at)
+
+
 def require_run(run: Path) -> None:
     if not run.is_dir():
         raise RunError(f"{run}: no such run folder" if not run.exists() else
