@@ -244,3 +244,14 @@ def test_every_scalar_env_option_has_a_train_flag_that_reaches_the_config(
     assert err.count("\n") == 1 and "latency" in err and "Traceback" not in err
     assert main(["train", "--resume", "/nonexistent/run", "--air-data"]) == 2
     assert "--air-data cannot be given with it" in capsys.readouterr().err
+
+
+def test_tools_end_on_ctrl_c_without_a_traceback(capsys: pytest.CaptureFixture) -> None:
+    from jsbsim_mxs.usage import run_tool
+
+    def interrupted() -> None:
+        raise KeyboardInterrupt
+
+    assert run_tool(interrupted) == 130
+    assert capsys.readouterr().err == "interrupted\n"
+    assert run_tool(lambda: 3) == 3 and run_tool(lambda: None) == 0
