@@ -185,6 +185,7 @@ def test_minimal_file_takes_defaults(tmp_path):
         "lr_schedule": "constant",
         "advantage_norm": "minibatch",
         "reward_scale": (),
+        "grad_clip": "global",
         "timesteps": 500_000,
         "seed": 0,
         "n_envs": 1,

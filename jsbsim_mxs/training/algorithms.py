@@ -80,6 +80,43 @@ def normalize_advantages_per_manoeuvre(buffer: Any, n_manoeuvres: int) -> None:
             adv[sel] = 0.0
 
 
+#: SB3's ActorCriticPolicy parameter names of the critic; the rest (mlp_extractor.policy_net,
+#: action_net, log_std) are the actor's. MlpPolicy's features extractor (Flatten) has none.
+_CRITIC_PREFIXES = ("mlp_extractor.value_net.", "value_net.")
+
+
+def clip_per_network(model: Any, max_norm: float) -> None:
+    """Clip a PPO model's gradient to `max_norm` in the actor and in the critic separately
+    (``train.grad_clip = "per_network"``), instead of SB3's one clip over every parameter.
+
+    SB3 scales the whole gradient down when its norm passes ``max_grad_norm``. A descent's value
+    errors run to 1e3-1e5 in a batch with a -1000 limit break, so the critic's gradient sets that
+    norm and the actor's step is scaled to almost nothing (PPO's approximate KL and clip
+    fraction read 0 for those updates): the policy stands still exactly when it has crashed.
+    The two networks share no weight, so each is clipped by its own norm. SB3's own clip is
+    made a no-op (``max_grad_norm = inf``: a factor of exactly 1) and the clips run in a
+    pre-step hook of the policy's optimizer; call once per model, after building or loading."""
+    import torch
+
+    optimizer = model.policy.optimizer
+    if getattr(optimizer, "_jsbsim_mxs_per_network_clip", False):
+        return
+    named = list(model.policy.named_parameters())
+    critic = [p for n, p in named if n.startswith(_CRITIC_PREFIXES)]
+    actor = [p for n, p in named if not n.startswith(_CRITIC_PREFIXES)]
+    if not critic or not actor or any(n.startswith("features_extractor.") for n, _ in named):
+        raise ValueError("train.grad_clip = 'per_network' needs separate actor and critic "
+                         "networks with no shared weights")
+
+    def clip(_optimizer: Any, _args: Any, _kwargs: Any) -> None:
+        torch.nn.utils.clip_grad_norm_(actor, max_norm)
+        torch.nn.utils.clip_grad_norm_(critic, max_norm)
+
+    model.max_grad_norm = math.inf
+    optimizer.register_step_pre_hook(clip)
+    optimizer._jsbsim_mxs_per_network_clip = True
+
+
 class KeywordError(ValueError):
     """A keyword a config cannot pass to SB3; the message starts with the dotted key."""
 

@@ -147,7 +147,8 @@ class RunConfig:
                          if (k, v) not in (("algo", "PPO"), ("lr_schedule", "constant"),
                                            ("advantage_norm", "minibatch"),
                                            ("reward_scale", ()), ("reproducible", True),
-                                           ("init_from", ""), ("until_success", False))]
+                                           ("init_from", ""), ("until_success", False),
+                                           ("grad_clip", "global"))]
             else:
                 items = values.items()
             if table == "ppo":  # the published keys, then any others in name order
@@ -254,6 +255,9 @@ def _resolve(raw: Mapping[str, Any], where: str, base: RunConfig | None, source:
     if tables["train"]["until_success"] and not tables["train"]["eval_every"]:
         fail("train.until_success stops at an evaluation during training: it needs "
              "train.eval_every > 0")
+    if tables["train"]["grad_clip"] == "per_network" and tables["train"]["algo"] != "PPO":
+        fail(f"train.grad_clip = 'per_network' is for PPO (ppo.max_grad_norm); this run's "
+             f"train.algo is {tables['train']['algo']}")
     if tables["train"]["advantage_norm"] == "per_manoeuvre":
         _check_per_manoeuvre(tables, fail, "train.advantage_norm = 'per_manoeuvre'")
         if "normalize_advantage" in tables["ppo"]:
@@ -452,7 +456,8 @@ def _read(path: str | os.PathLike[str], where: str) -> str:
         raise ConfigError(f"{where}: {e.why}") from None
 
 
-_LEARNER_TRAIN_KEYS = ("n_envs", "lr_schedule", "advantage_norm", "reward_scale", "init_from")
+_LEARNER_TRAIN_KEYS = ("n_envs", "lr_schedule", "advantage_norm", "reward_scale", "init_from",
+                       "grad_clip")
 
 
 def describe_changes(base: RunConfig, new: RunConfig) -> str:
@@ -460,9 +465,9 @@ def describe_changes(base: RunConfig, new: RunConfig) -> str:
 
     Only what defines the task and the learner counts ([env], [policy], the trainer and its
     table, [normalize], and of [train] the env count, learning-rate schedule, advantage
-    normalisation, reward scale and warm start); seed, length and the other [train] settings
-    are recorded in the run folder anyway. An explicitly changed
-    description is kept as given.
+    normalisation, reward scale, warm start and gradient clipping); seed, length and the other
+    [train] settings are recorded in the run folder anyway. An explicitly changed description
+    is kept as given.
     """
     if new.description != base.description:
         return new.description

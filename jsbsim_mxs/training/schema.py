@@ -168,6 +168,10 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
             lambda v: v == "per_manoeuvre" or (
                 _seq(v) and all(_is_num(x) and x > 0 for x in v)),
             lambda v: v if isinstance(v, str) else tuple(float(x) for x in v))),
+        # "per_network": PPO's gradient clipped to ppo.max_grad_norm in the actor and the critic
+        # separately, not over both at once (jsbsim_mxs.training.algorithms.clip_per_network);
+        # written only when set
+        "grad_clip": ("global", _choice("global", "per_network")),
         "timesteps": (500_000, _int(1, MAX_TIMESTEPS)),
         "seed": (0, _int(0, 2**32 - 1)),  # numpy seeds are 0..2**32-1
         "n_envs": (1, _int(1)),

@@ -23,7 +23,7 @@ from tqdm import tqdm
 from ..envs.episodes import all_succeeded, evaluate_policy, headline
 from ..files import make_folder
 from . import algorithms, normalize, rewardscale, runs
-from .algorithms import OFF_POLICY
+from .algorithms import OFF_POLICY, clip_per_network
 from .config import RunConfig
 
 HEARTBEAT_S = 30.0
@@ -328,6 +328,8 @@ def learn(run: Path, cfg: RunConfig, meta: dict[str, Any], model: Any, venv: Any
     A stop requested before or during learning ends it at the next step, with a checkpoint of
     the last update; raises KeyboardInterrupt then."""
     session = Session(run, cfg, meta, start=start, total=total, progress=progress, stop=stop)
+    if cfg.train["grad_clip"] == "per_network":
+        clip_per_network(model, float(cfg.ppo["max_grad_norm"]))
     try:
         session.update_meta(status="running")
         if total > start:
