@@ -436,4 +436,5 @@ jsbsim_mxs/RunSpin-v0:  # Spin: recovery from the developed spin, white explorat
 
 # Not expressible in rl-zoo3 (train them with jsbsim-mxs train --preset NAME):
 #   jsbsim_mxs/RunF-recipe-v0: policy.critic = 'per_manoeuvre', policy.actor = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
+#   jsbsim_mxs/RunG-fast-v0: policy.critic = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
 #   jsbsim_mxs/RunG-recipe-v0: policy.critic = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
