@@ -274,8 +274,15 @@ def test_overrides_are_validated():
 
 def test_override_switching_manoeuvre_drops_inherited_parameters():
     climb = load_preset("B").with_overrides({"env.manoeuvre": "climb"})
-    assert climb.env_kwargs()["x_lim"] == 45.0  # climb takes x_lim too
+    # climb takes an x_lim too, but B's 45 m is the descent's: climb's own 30 m applies
+    assert load_preset("B").env["x_lim"] == 45.0 and climb.env_kwargs()["x_lim"] == 30.0
     assert "w_wp" not in climb.env_kwargs() and climb.env["w_wp"] == 0.0
+    # kept where the manoeuvre that took it is still flown
+    both = load_preset("B").with_overrides({"env.manoeuvres": ["descent", "climb"]})
+    assert both.env_kwargs()["x_lim"] == 45.0
+    spin = load_preset("roll-recipe").with_overrides({"env.manoeuvre": "spin_recovery"})
+    assert load_preset("roll-recipe").env["level_deg"] == 15.0
+    assert spin.env_kwargs()["level_deg"] == 20.0  # spin_recovery's, not roll's
     several = load_preset("A").with_overrides({"env.manoeuvres": ["descent", "turnaround"]})
     assert several.env_kwargs()["manoeuvres"] == ("descent", "turnaround")
     assert "manoeuvre" not in several.env_kwargs()

@@ -382,8 +382,9 @@ def _resolve_manoeuvres(env: dict[str, Any], given: Mapping[str, Any], base: Run
                         fail: Callable[[str], Any], folder: Path | None) -> None:
     """Resolve the manoeuvre(s) of ``env`` and settle their parameters in place.
 
-    A parameter's value: set here, else inherited from ``base`` if its manoeuvres took it too,
-    else the manoeuvre's default (manoeuvres sharing a key must then agree on the default)."""
+    A parameter's value: set here, else inherited from ``base`` if a manoeuvre of ``base``
+    that is also flown here took it, else the manoeuvre's default (manoeuvres sharing a key
+    must then agree on the default)."""
     label = "env.manoeuvres" if env["manoeuvres"] else "env.manoeuvre"
     classes: dict[str, type[Manoeuvre]] = {}
     for spec in _specs(env):
@@ -413,7 +414,10 @@ def _resolve_manoeuvres(env: dict[str, Any], given: Mapping[str, Any], base: Run
             fail(f"env.{key}: env.{head} is set whole, as a TOML inline table: "
                  f"--set 'env.{head}={{...}}'")
         fail(f"unknown key env.{key}; valid keys: {', '.join([*_SCHEMA['env'], *used])}")
-    inherited = set(_used(_takes(_specs(base.env)))) if base else set()
+    # Inherited only from a manoeuvre flown here too: the same name in another manoeuvre may
+    # mean something else (roll's level_deg 15 against spin_recovery's 20).
+    base_takes = _takes(_specs(base.env)) if base else {}
+    inherited = set(_used({n: t for n, t in base_takes.items() if n in classes}))
     for key in used:
         sharing = [(n, t[key]) for n, t in takes.items() if key in t]
         if key in given:
