@@ -22,7 +22,7 @@ PRESETS = tuple(sorted(p.stem for p in PRESET_DIR.glob("*.toml")))
 RECIPES = {"A": ("A-recipe", "best_model.zip"), "B": ("B-fast", "best_model.zip"),
            "C": ("C-fast", "best_model.zip"), "D": ("D-fast", "model.zip"),
            "E": ("E-recipe", "best_model.zip"), "F": ("F-recipe", "best_model.zip"),
-           "G": ("G-recipe", "best_model.zip")}
+           "G": ("G-fast", "best_model.zip")}
 
 
 def load_config(path: str | os.PathLike[str], *, where: str | None = None) -> RunConfig:
