@@ -85,6 +85,9 @@ def test_rl_zoo3_file_matches_the_presets() -> None:
             assert entry[key] == value, (name, key)
         layers = [cfg.policy["width"]] * cfg.policy["depth"]
         assert f"pi={layers}" in entry["policy_kwargs"]
+    # a setting only this package's trainer applies keeps a preset out of the file
+    clipped = load_preset("E").with_overrides({"train.grad_clip": "per_network"})
+    assert rl_zoo3_unsupported(clipped) == ["train.grad_clip = 'per_network'"]
 
 
 @pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None,

@@ -18,6 +18,8 @@ def rl_zoo3_unsupported(cfg: RunConfig) -> list[str]:
         out.append("train.advantage_norm = 'per_manoeuvre'")
     if cfg.train["reward_scale"]:
         out.append("train.reward_scale")
+    if cfg.train["grad_clip"] == "per_network":  # SB3's PPO clips the one global norm
+        out.append("train.grad_clip = 'per_network'")
     return out
 
 
