@@ -435,6 +435,7 @@ jsbsim_mxs/RunSpin-v0:  # Spin: recovery from the developed spin, white explorat
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.Tanh, log_std_init=-3.0)"
 
 # Not expressible in rl-zoo3 (train them with jsbsim-mxs train --preset NAME):
+#   jsbsim_mxs/RunF-fast-v0: policy.critic = 'per_manoeuvre', policy.actor = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre', train.grad_clip = 'per_network'
 #   jsbsim_mxs/RunF-recipe-v0: policy.critic = 'per_manoeuvre', policy.actor = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
 #   jsbsim_mxs/RunG-fast-v0: policy.critic = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
 #   jsbsim_mxs/RunG-recipe-v0: policy.critic = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
