@@ -21,7 +21,7 @@ PRESETS = tuple(sorted(p.stem for p in PRESET_DIR.glob("*.toml")))
 # docs/RESULTS.md, "Recipes".
 RECIPES = {"A": ("A-recipe", "best_model.zip"), "B": ("B-fast", "best_model.zip"),
            "C": ("C-fast", "best_model.zip"), "D": ("D-fast", "model.zip"),
-           "E": ("E-recipe", "best_model.zip"), "F": ("F-recipe", "best_model.zip"),
+           "E": ("E-recipe", "best_model.zip"), "F": ("F-fast", "best_model.zip"),
            "G": ("G-fast", "best_model.zip")}
 
 
