@@ -96,7 +96,7 @@ def clip_per_network(model: Any, max_norm: float) -> None:
     The two networks share no weight, so each is clipped by its own norm. SB3's own clip is
     made a no-op (``max_grad_norm = inf``: a factor of exactly 1) and the clips run in a
     pre-step hook of the policy's optimizer; call once per model, after building or loading."""
-    import torch
+    import torch  # heavy, and only a training's
 
     optimizer = model.policy.optimizer
     if getattr(optimizer, "_jsbsim_mxs_per_network_clip", False):

@@ -414,8 +414,7 @@ def _resolve_manoeuvres(env: dict[str, Any], given: Mapping[str, Any], base: Run
             fail(f"env.{key}: env.{head} is set whole, as a TOML inline table: "
                  f"--set 'env.{head}={{...}}'")
         fail(f"unknown key env.{key}; valid keys: {', '.join([*_SCHEMA['env'], *used])}")
-    # Inherited only from a manoeuvre flown here too: the same name in another manoeuvre may
-    # mean something else (roll's level_deg 15 against spin_recovery's 20).
+    # only from manoeuvres flown here too (roll's level_deg is not spin_recovery's)
     base_takes = _takes(_specs(base.env)) if base else {}
     inherited = set(_used({n: t for n, t in base_takes.items() if n in classes}))
     for key in used:
