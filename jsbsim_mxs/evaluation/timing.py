@@ -59,7 +59,7 @@ def time_to_success(run: Path) -> dict[str, Any]:
                            "cpu_time_s": None, "estimated": False, "evaluations": len(evals)}
     for i, steps in enumerate(sorted(evals)):
         rows = evals[steps]
-        if all_succeeded(dict(enumerate(rows))):
+        if all_succeeded({r["manoeuvre"]: r for r in rows}):
             wall = rows[-1].get("wall_time_s") or ""
             cpu = rows[-1].get("cpu_time_s") or ""
             out.update(steps=steps, evaluations_before=i, cpu_time_s=float(cpu) if cpu else None)
