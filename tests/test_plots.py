@@ -180,6 +180,21 @@ def test_side_view_and_traces_are_drawn(tmp_path: Path) -> None:
     _assert_png_drawn(plots.plot_traces(plain, tmp_path / "plain_traces.png"))
 
 
+def test_traces_show_the_euler_pitch_of_a_six_dof_flight() -> None:
+    data = pull_up()
+    planar = plots.trace_panels(data)[4]
+    assert planar[1] == "θ (deg)"
+    np.testing.assert_allclose(planar[0], np.degrees(trajectory.pitch_of(data)))
+    # A 6-DoF flight heading east at -7 deg of Euler pitch: its planar pitch reads about -90.
+    n = len(data["time"])
+    six = {**data, "theta": np.full(n, np.radians(-7.0)), "psi": np.full(n, np.pi / 2),
+           "pitch": np.full(n, np.arctan2(np.sin(np.radians(-7.0)), 0.0))}
+    values, label = plots.trace_panels(six)[4]
+    assert label == "θ, Euler (deg)"
+    np.testing.assert_allclose(values, -7.0)
+    assert np.all(np.degrees(six["pitch"]) < -89.0)
+
+
 def test_plots_name_missing_columns(tmp_path: Path) -> None:
     data = {k: v for k, v in pull_up(20).items() if k != "z"}
     with pytest.raises(ValueError, match="'z'"):

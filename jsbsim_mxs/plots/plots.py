@@ -166,22 +166,23 @@ def plot_side_view(
     return _save(fig, path)
 
 
-def plot_traces(
-    traj: Mapping[str, np.ndarray], path: str | os.PathLike[str], *, title: str | None = None
-) -> Path:
-    """Stacked time traces of position, velocity, attitude, rate, controls (and reward)."""
-    # heavy
-    from matplotlib.figure import Figure
-
+def trace_panels(traj: Mapping[str, np.ndarray]) -> list[tuple[np.ndarray, str]]:
+    """The panels of `plot_traces`, top to bottom: (values, label). A 6-DoF flight (one with an
+    Euler ``theta`` column) shows its Euler pitch: the planar pitch of the longitudinal flights
+    (the nose's angle in the x-z plane, continuous through the vertical) turns to ±90° whenever
+    the heading does, as in a spin recovery that ends flying east."""
     _require(traj, _TRACE_COLUMNS)
-    t = np.asarray(traj["time"], dtype=float)
     col = {name: np.asarray(traj[name], dtype=float) for name in _TRACE_COLUMNS}
+    if "theta" in traj:
+        pitch = (np.degrees(np.asarray(traj["theta"], dtype=float)), "θ, Euler (deg)")
+    else:
+        pitch = (np.degrees(pitch_of(traj)), "θ (deg)")
     panels: list[tuple[np.ndarray, str]] = [
         (col["x"], "x (m)"),
         (col["z"], "z (m, down)"),
         (col["u"], "u (m/s)"),
         (col["w"], "w (m/s)"),
-        (np.degrees(pitch_of(traj)), "θ (deg)"),
+        pitch,
         (np.degrees(col["alpha"]), "α (deg)"),
         (np.degrees(col["q"]), "q (deg/s)"),
         (np.degrees(col["elevator"]), "elevator (deg)"),
@@ -190,7 +191,18 @@ def plot_traces(
     reward = np.asarray(traj.get("reward", np.zeros(1)), dtype=float)
     if np.any(reward != 0):
         panels.append((reward, "reward"))
+    return panels
 
+
+def plot_traces(
+    traj: Mapping[str, np.ndarray], path: str | os.PathLike[str], *, title: str | None = None
+) -> Path:
+    """Stacked time traces of position, velocity, attitude, rate, controls (and reward)."""
+    # heavy
+    from matplotlib.figure import Figure
+
+    panels = trace_panels(traj)
+    t = np.asarray(traj["time"], dtype=float)
     fig = Figure(figsize=(7.0, 1.3 * len(panels) + 0.5))
     axes = fig.subplots(len(panels), 1, sharex=True)
     runs = _segments(traj)
