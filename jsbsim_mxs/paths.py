@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 AIRCRAFT = "mxs2"
+#: The longitudinal build of a 6-DoF aircraft sits beside it as `<aircraft><suffix>.xml`.
+LONGITUDINAL_BUILD = "_longitudinal"
 
 
 def jsbsim_root() -> Path:

@@ -224,3 +224,39 @@ def test_trim_converges(sim, airspeed):
 def test_trim_out_of_range_raises(sim):
     with pytest.raises(TrimError):
         find_trim(sim, 5.0)
+
+
+def test_longitudinal_build_flies_the_6dof_file_bit_for_bit(tmp_path):
+    """MXS-v0's Simulator loads mxs2_longitudinal.xml; without it, mxs2.xml with the lateral
+    aerodynamics off. The two fly the same bits in outdoor conditions (turbulence, steady wind,
+    an uncertain airframe, latency and sensor errors) under random actions, over resets."""
+    import shutil
+
+    import gymnasium as gym
+
+    from jsbsim_mxs.envs.options import CONDITIONS
+    from jsbsim_mxs.paths import AIRCRAFT, LONGITUDINAL_BUILD, jsbsim_root
+
+    shutil.copytree(jsbsim_root() / "aircraft", tmp_path / "aircraft")
+    (tmp_path / "aircraft" / AIRCRAFT / f"{AIRCRAFT}{LONGITUDINAL_BUILD}.xml").unlink()
+
+    def fly(root) -> np.ndarray:
+        env = gym.make("jsbsim_mxs:jsbsim_mxs/MXS-v0", **CONDITIONS["outdoor"]).unwrapped
+        if root is not None:
+            env.sim = Simulator(root)
+        assert env.sim.has_lateral == (root is not None)
+        rng = np.random.default_rng(1)
+        out = [env.reset(seed=5)[0]]
+        for _ in range(3):
+            done = False
+            while not done:
+                obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+                out += [obs, np.array([r, info["alpha"], info["pitch"]], np.float32)]
+                done = term or trunc
+            out.append(env.reset()[0])
+        return np.concatenate([np.ravel(o) for o in out])
+
+    longitudinal, six_dof = fly(None), fly(tmp_path)
+    assert longitudinal.size > 300
+    assert np.array_equal(longitudinal, six_dof, equal_nan=True)
+    assert Simulator(tmp_path, six_dof=True).has_lateral

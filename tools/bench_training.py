@@ -6,13 +6,13 @@ configurations, interleaved over --trials trials, each from a fresh model:
 
   published   n_envs 1, n_steps 2048, minibatch 64 (preset E as published)
   fast        n_envs N (--fast-envs), n_steps 2048/N (the same 2048 steps per update),
-              minibatch B (--fast-batch); DummyVecEnv
+              minibatch B (--fast-batch); the package's BatchVecEnv
   null ...    the same two on an env of the same spaces whose steps cost nothing (the floor:
               SB3's own loop)
 
 and prints steps/s (medians over trials; by wall clock and by the process's CPU time, which is
 steadier on a shared machine) and the ratios fast/published and each path to its floor. Then
-what is left to gain below SB3: the cost of DummyVecEnv + Monitor over stepping the N envs in
+what is left to gain below SB3: the cost of the vec env + Monitor over stepping the N envs in
 a plain loop, and the cost of one evaluation during training (`train.eval_during_episodes`
 deterministic episodes) against the training time between two (`train.eval_every` steps at the
 fast path's speed). Prints JSON. Pin it to one core:
@@ -69,14 +69,14 @@ def _config(n_envs: int, batch: int):
 
 def _venv(cfg, null: bool):
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv
 
     from jsbsim_mxs.training.train import make_vec_env
+    from jsbsim_mxs.training.vecenv import BatchVecEnv
 
     if not null:
         return make_vec_env(cfg, 0)
     cls = _null_env(cfg.make_env())
-    venv = DummyVecEnv([lambda: Monitor(cls()) for _ in range(int(cfg.train["n_envs"]))])
+    venv = BatchVecEnv([lambda: Monitor(cls()) for _ in range(int(cfg.train["n_envs"]))])
     venv.seed(0)
     return venv
 
@@ -93,7 +93,7 @@ def _learn(cfg, null: bool, steps: int) -> tuple[float, float, object]:
 
 
 def _vec_overhead(cfg, steps: int = 300, reps: int = 5) -> dict[str, float]:
-    """Env steps/s of the N envs through DummyVecEnv + Monitor and in a plain loop (best of
+    """Env steps/s of the N envs through the training vec env + Monitor and in a plain loop (best of
     `reps`, CPU time)."""
     from jsbsim_mxs.training.train import make_vec_env
 
@@ -120,8 +120,8 @@ def _vec_overhead(cfg, steps: int = 300, reps: int = 5) -> dict[str, float]:
         loop.append(time.process_time() - c0)
     venv.close()
     v, p = steps * n / min(vec), steps * n / min(loop)
-    return {"dummy_vec_env_steps_per_s": round(v), "plain_loop_steps_per_s": round(p),
-            "dummy_vec_env_overhead": round(1 - v / p, 3)}
+    return {"vec_env_steps_per_s": round(v), "plain_loop_steps_per_s": round(p),
+            "vec_env_overhead": round(1 - v / p, 3)}
 
 
 def _eval_cost(cfg, model, fast_steps_per_s: float) -> dict[str, float]:

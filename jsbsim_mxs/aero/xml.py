@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
+from ..paths import LONGITUDINAL_BUILD
 from ..version import __version__
 from . import autopilot_xml, physics
 from .airframe import POINT_MASS_NAMES, SCALE_PROPERTIES
@@ -224,6 +225,12 @@ def _header(fits: Fits, what: str) -> str:
     )
 
 
+#: Why the longitudinal build exists (its header says it).
+_BUILD_NOTE = ("The same aircraft without the lateral functions and controls: the longitudinal\n"
+               "  environment (MXS-v0) loads it, as it flies the 6-DoF file with\n"
+               f"  {LATERAL_ON} = 0 bit for bit, in less time per frame (JSBSim evaluates\n"
+               "  every function every frame, the gated lateral ones too).")
+
 _LONGITUDINAL_ONLY = ("only the longitudinal model exists (no lateral forces or moments, "
                       "no ground\n  reactions).")
 
@@ -257,13 +264,18 @@ def _with_lateral(fits: Fits, header: str) -> str:
 
 
 def aircraft_xml(fits: Fits, tables: Tables | None = None,
-                 lateral_tables: LateralTables | None = None) -> bytes:
+                 lateral_tables: LateralTables | None = None, build_of: str | None = None) -> bytes:
     """The aircraft file, its sections in JSBSim's order; the tables are built from the
-    reference model unless given."""
+    reference model unless given. `build_of`: the file is the longitudinal build of that
+    6-DoF aircraft file (`fits` without its lateral table), and its header says so."""
     model = ReferenceModel(fits)
     t = tables if tables is not None else build_tables(model)
     root = etree.Element("fdm_config", name=fits.name, version="2.0", release="PRODUCTION")
-    root.append(etree.Comment(_aircraft_comment(fits)))
+    comment = _aircraft_comment(fits)
+    if build_of is not None:
+        comment = comment.replace(": JSBSim aircraft.", ": JSBSim aircraft, the longitudinal "
+                                  f"build of {build_of}.\n  {_BUILD_NOTE}", 1)
+    root.append(etree.Comment(comment))
     _fileheader(root, fits)
     _planet(root, fits)
     _metrics(root, fits.geometry)
@@ -1032,8 +1044,12 @@ def engine_files() -> dict[str, bytes]:
 def generated_files(fits: Fits, root: Path) -> dict[Path, bytes]:
     """Every file the generator owns, path -> content."""
     craft = root / "aircraft" / fits.name
-    files = {
-        craft / f"{fits.name}.xml": aircraft_xml(fits),
+    tables = build_tables(ReferenceModel(fits))
+    files = {craft / f"{fits.name}.xml": aircraft_xml(fits, tables)}
+    if fits.has_lateral:
+        files[craft / f"{fits.name}{LONGITUDINAL_BUILD}.xml"] = aircraft_xml(
+            fits.without_lateral(), tables, build_of=f"{fits.name}.xml")
+    files |= {
         craft / "published_15ms.xml": init_xml(fits, "published_15ms"),
         craft / "published_15ms_30m.xml": init_xml(fits, "published_15ms_30m",
                                                    altitude_m=WIND_HEIGHT_M),

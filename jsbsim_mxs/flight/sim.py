@@ -26,7 +26,7 @@ import numpy as np
 from ..aero import physics
 from ..aero.airframe import NOMINAL, POINT_MASS_ARM_M, SCALE_PROPERTIES, Airframe
 from ..aero.wind import CALM, SEVERITIES, TURB_TYPE, Gust, Wind
-from ..paths import AIRCRAFT, jsbsim_root
+from ..paths import AIRCRAFT, LONGITUDINAL_BUILD, jsbsim_root
 
 FT = 0.3048
 LBF = 4.4482216152605
@@ -154,7 +154,7 @@ class Simulator:
         self._nominal_mass = (mass, iyy)
 
     def reload(self) -> None:
-        """Load the aircraft into a fresh JSBSim instance (a few ms).
+        """Load the aircraft into a fresh JSBSim instance (tens of ms: it parses the file).
 
         JSBSim carries last-ulp traces of earlier starts through its initial-condition object,
         so bit-for-bit reproduction of a trajectory needs a fresh instance; the environment
@@ -165,7 +165,16 @@ class Simulator:
         fdm.set_debug_level(0)
         # dt must be set before the model loads (filters read it at load time).
         fdm.set_dt(self.dt / self.frames_per_step)
-        if not fdm.load_model(aircraft):
+        folder = f"aircraft/{aircraft}"
+        build = aircraft + LONGITUDINAL_BUILD
+        # Without six_dof the lateral functions are off, and the longitudinal build flies the
+        # same bit for bit without evaluating them (about 1.5x fewer CPU cycles per frame).
+        if not self.six_dof and (self.root / folder / f"{build}.xml").is_file():
+            loaded = fdm.load_model_with_paths(build, folder, f"{folder}/Engines",
+                                               f"{folder}/Systems", False)
+        else:
+            loaded = fdm.load_model(aircraft)
+        if not loaded:
             raise SimulationError(f"JSBSim could not load {aircraft!r} from {self.root}")
         self.fdm = fdm
         pm = fdm.get_property_manager()
@@ -231,6 +240,8 @@ class Simulator:
         if self.has_lateral:
             self._lateral_on.set_double_value(1.0 if self.six_dof else 0.0)
             self.set_lateral_controls(start.aileron, start.rudder)
+        elif start.aileron != 0.0 or start.rudder != 0.0:
+            raise SimulationError("lateral controls need Simulator(six_dof=True)")
         for name, value in self.integrators.items():
             fdm[name] = value
         self._apply_airframe()

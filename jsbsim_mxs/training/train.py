@@ -138,7 +138,9 @@ def make_vec_env(cfg: RunConfig, seed: int | None, monitor_dir: Path | None = No
     """
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from .vecenv import BatchVecEnv
 
     kwargs, env_id = cfg.env_kwargs(training=True), cfg.env_id()
 
@@ -157,15 +159,13 @@ def make_vec_env(cfg: RunConfig, seed: int | None, monitor_dir: Path | None = No
                 env = Monitor(env)
             if cfg.train["reward_scale"]:  # outside the Monitor: it logs the true rewards
                 env = rewardscale.scale_rewards(env, cfg.train["reward_scale"])
-            if seed is not None:
-                env.reset(seed=seed + rank)
             return env
         return make
 
     n = int(cfg.train["n_envs"])
-    cls = SubprocVecEnv if cfg.train["vec_env"] == "subproc" and n > 1 else DummyVecEnv
+    cls = SubprocVecEnv if cfg.train["vec_env"] == "subproc" and n > 1 else BatchVecEnv
     venv = cls([factory(i) for i in range(n)])
-    if seed is not None:
+    if seed is not None:  # env i's first reset (learning's) is seeded with seed + i
         venv.seed(seed)
     return venv
 
