@@ -15,7 +15,9 @@ steadier on a shared machine) and the ratios fast/published and each path to its
 what is left to gain below SB3: the cost of the vec env + Monitor over stepping the N envs in
 a plain loop, and the cost of one evaluation during training (`train.eval_during_episodes`
 deterministic episodes) against the training time between two (`train.eval_every` steps at the
-fast path's speed). Prints JSON. Pin it to one core:
+fast path's speed); and JSBSim's own time per step (Simulator.step) inside a fast-path training and
+in a plain loop, with the ceiling it leaves: the fast path's rate and ratio if everything but
+JSBSim cost nothing above SB3's floor. Prints JSON. Pin it to one core:
 
     taskset -c 1 python tools/bench_training.py [--steps 16384] [--trials 3] [--fast-envs 8]
         [--fast-batch 256] [--machine-kernels]
@@ -124,6 +126,40 @@ def _vec_overhead(cfg, steps: int = 300, reps: int = 5) -> dict[str, float]:
             "vec_env_overhead": round(1 - v / p, 3)}
 
 
+def _simulator_share(cfg, steps: int) -> dict[str, float]:
+    """JSBSim's own cost per env step (Simulator.step, CPU time) inside a fast-path training
+    and in a plain loop of the same envs, where the caches stay warm."""
+    from jsbsim_mxs.flight.sim import Simulator
+
+    spent = [0.0, 0]
+    step = Simulator.step
+
+    def timed(self: Simulator) -> list[float]:  # Simulator.step, timed
+        c0 = time.process_time()
+        out = step(self)
+        spent[0] += time.process_time() - c0
+        spent[1] += 1
+        return out
+
+    Simulator.step = timed
+    try:
+        _learn(cfg, False, steps)
+        in_training = spent[0] / spent[1]
+        spent[:] = [0.0, 0]
+        env = cfg.make_env()
+        env.reset(seed=0)
+        rng = np.random.default_rng(0)
+        for a in rng.uniform(-1, 1, (2000, *env.action_space.shape)).astype(np.float32):
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        alone = spent[0] / spent[1]
+    finally:
+        Simulator.step = step
+    return {"us_per_step_in_training": round(1e6 * in_training, 1),
+            "us_per_step_alone": round(1e6 * alone, 1)}
+
+
 def _eval_cost(cfg, model, fast_steps_per_s: float) -> dict[str, float]:
     from jsbsim_mxs.envs.episodes import evaluate_policy
 
@@ -183,8 +219,14 @@ def main() -> None:
         "cpu_steps_per_s": {k: round(v) for k, v in cmed.items()},
         "cpu_ratios": ratios(cmed),
         "vec_env": _vec_overhead(fast_cfg),
+        "simulator": _simulator_share(fast_cfg, args.steps),
         "evaluation": _eval_cost(fast_cfg, fast_model, med["fast"]),
     }
+    # The fast path if everything but JSBSim cost nothing above SB3's floor: the ceiling that
+    # JSBSim's own time (as it runs inside training) leaves for the ratio.
+    ceiling = 1.0 / (1.0 / cmed["null fast"] + 1e-6 * out["simulator"]["us_per_step_in_training"])
+    out["simulator"]["fast_ceiling_steps_per_s"] = round(ceiling)
+    out["simulator"]["fast_ceiling_ratio"] = round(ceiling / cmed["published"], 2)
     print(json.dumps(out, indent=2))
 
 
