@@ -3,9 +3,9 @@
 SB3's `DummyVecEnv.step_wait` returns `copy.deepcopy` of every env's info dict and of its
 observation buffer on every step, protection against envs that reuse those objects. This
 package's envs build a new info dict (and new nested values) on every step, so a shallow copy of
-each dict keeps the caller's view exactly as it was; the deep copy cost about a tenth of the fast
-path's time (tools/bench_training.py). Everything else (auto-reset, `terminal_observation`,
-`TimeLimit.truncated`, seeding) is DummyVecEnv's own.
+each dict keeps the caller's view exactly as it was; the deep copy took about a tenth of the
+fast path's time (cProfile of tools/bench_training.py's fast path). Everything else
+(auto-reset, `terminal_observation`, `TimeLimit.truncated`, seeding) is DummyVecEnv's own.
 
 An env given to it must not change an info dict, or a value inside one, after returning it: the
 contract the package's envs keep, and the one a subclass of `jsbsim_mxs.envs.env.MXSEnv` inherits.
