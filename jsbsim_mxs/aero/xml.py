@@ -271,11 +271,7 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
     model = ReferenceModel(fits)
     t = tables if tables is not None else build_tables(model)
     root = etree.Element("fdm_config", name=fits.name, version="2.0", release="PRODUCTION")
-    comment = _aircraft_comment(fits)
-    if build_of is not None:
-        comment = comment.replace(": JSBSim aircraft.", ": JSBSim aircraft, the longitudinal "
-                                  f"build of {build_of}.\n  {_BUILD_NOTE}", 1)
-    root.append(etree.Comment(comment))
+    root.append(etree.Comment(_aircraft_comment(fits, build_of)))
     _fileheader(root, fits)
     _planet(root, fits)
     _metrics(root, fits.geometry)
@@ -305,11 +301,14 @@ def aircraft_xml(fits: Fits, tables: Tables | None = None,
     return _serialise(root)
 
 
-def _aircraft_comment(fits: Fits) -> str:
+def _aircraft_comment(fits: Fits, build_of: str | None = None) -> str:
     """The comment heading the aircraft file: what it is, its controls and its physics."""
     e = fits.elevator
-    return _with_lateral(fits, _header(
-        fits, f"{fits.description}: JSBSim aircraft.") + f"""
+    what = f"{fits.description}: JSBSim aircraft."
+    if build_of is not None:
+        what = (f"{fits.description}: JSBSim aircraft, the longitudinal build of {build_of}.\n"
+                f"  {_BUILD_NOTE}")
+    return _with_lateral(fits, _header(fits, what) + f"""
   Controls, through the <flight_control> section below:
     {ELEVATOR_CMD}  elevator command in rad, POSITIVE = TRAILING EDGE UP, which makes a
                  nose-UP pitching moment (opposite to the usual convention). The published

@@ -121,9 +121,10 @@ class Simulator:
                  integrators: dict[str, int] | None = None,
                  six_dof: bool = False, planar: bool | None = None) -> None:
         """`six_dof`: fly the 6-DoF aircraft with its lateral aerodynamics on, and give the
-        state's quaternion of the full attitude. Otherwise (MXS-v0) the lateral aerodynamics
-        are switched off, so the aircraft flies exactly as the longitudinal-only build, in
-        turbulence too, and the quaternion is built from the continuous longitudinal pitch.
+        state's quaternion of the full attitude. Otherwise (MXS-v0) it loads the aircraft's
+        longitudinal build where there is one (`<aircraft>_longitudinal.xml`, which flies the
+        6-DoF file with its lateral aerodynamics switched off bit for bit, turbulence too), and
+        the quaternion is built from the continuous longitudinal pitch.
         `planar` (default: on for the longitudinal aircraft, off for the 6-DoF one): in
         turbulence, every frame, move the air sideways with the aircraft through JSBSim's east
         gust input, so it never sideslips: the longitudinal model's own assumption, as it has
@@ -168,7 +169,7 @@ class Simulator:
         folder = f"aircraft/{aircraft}"
         build = aircraft + LONGITUDINAL_BUILD
         # Without six_dof the lateral functions are off, and the longitudinal build flies the
-        # same bit for bit without evaluating them (about 1.5x fewer CPU cycles per frame).
+        # same bit for bit without evaluating them (1.4-1.5x the frames/s: tools/bench_builds.py).
         if not self.six_dof and (self.root / folder / f"{build}.xml").is_file():
             loaded = fdm.load_model_with_paths(build, folder, f"{folder}/Engines",
                                                f"{folder}/Systems", False)
