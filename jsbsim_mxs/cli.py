@@ -117,7 +117,10 @@ def cmd_generate(args: argparse.Namespace) -> int:
         stale = [p for p, c in files.items() if not p.is_file() or p.read_bytes() != c]
         for p in stale:
             print(f"stale: {p} (run `jsbsim-mxs generate` to regenerate)", file=sys.stderr)
-        if stale:
+        obsolete = [p for p in xml.obsolete_files(fits, root) if p.exists()]
+        for p in obsolete:
+            print(f"obsolete: {p} (run `jsbsim-mxs generate` to remove it)", file=sys.stderr)
+        if stale or obsolete:
             return 1
         print(f"up to date: {len(files)} files match {fits.path.name} ({fits.sha256[:12]})")
         return 0
@@ -140,6 +143,10 @@ def cmd_generate(args: argparse.Namespace) -> int:
             print(f"wrote     {path} ({len(content):,} bytes)")
         else:
             print(f"unchanged {path}")
+    for path in xml.obsolete_files(fits, root):
+        if path.exists():
+            path.unlink()
+            print(f"removed   {path} (this aircraft has no lateral model)")
     return 0
 
 

@@ -123,6 +123,27 @@ def test_generate_check_names_a_stale_file(tmp_path: Path, capsys: pytest.Captur
     assert "mxs2_level.xml" in capsys.readouterr().err
 
 
+def test_generate_removes_the_longitudinal_build_of_an_earlier_6dof_aircraft(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """A longitudinal-only fits file leaves no mxs2_longitudinal.xml behind: MXS-v0 would fly it."""
+    from jsbsim_mxs.aero import lateral_fit
+    from jsbsim_mxs.aero.fits import default_fits_path
+
+    root = tmp_path / "root"
+    build = root / "aircraft" / "mxs2" / "mxs2_longitudinal.xml"
+    assert main(["generate", "--root", str(root)]) == 0 and build.is_file()
+    text = default_fits_path().read_text(encoding="utf-8")
+    start, end = text.index(lateral_fit.BEGIN), text.index(lateral_fit.END)
+    lon = tmp_path / "lon.toml"
+    lon.write_text(text[:start] + text[end + len(lateral_fit.END) + 1:], encoding="utf-8")
+    capsys.readouterr()
+    assert main(["generate", "--check", "--fits", str(lon), "--root", str(root)]) == 1
+    assert f"obsolete: {build}" in capsys.readouterr().err
+    assert main(["generate", "--fits", str(lon), "--root", str(root)]) == 0
+    assert f"removed   {build}" in capsys.readouterr().out and not build.exists()
+    assert main(["generate", "--check", "--fits", str(lon), "--root", str(root)]) == 0
+
+
 @pytest.mark.parametrize("name", ["mxs2_level", "mxs2_doublet", "mxs2_pullup"])
 def test_stock_jsbsim_runs_the_scenarios(tmp_path: Path, name: str) -> None:
     exe = shutil.which("jsbsim") or str(Path(sys.executable).parent / "jsbsim")

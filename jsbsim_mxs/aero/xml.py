@@ -1062,5 +1062,13 @@ def generated_files(fits: Fits, root: Path) -> dict[Path, bytes]:
     return files | autopilot_xml.generated_files(fits, root)
 
 
+def obsolete_files(fits: Fits, root: Path) -> list[Path]:
+    """Files the generator owns that `fits` must not leave behind: without a lateral table, a
+    longitudinal build from an earlier 6-DoF aircraft (MXS-v0 would load it, not the new file)."""
+    if fits.has_lateral:
+        return []
+    return [root / "aircraft" / fits.name / f"{fits.name}{LONGITUDINAL_BUILD}.xml"]
+
+
 def digest(content: bytes) -> str:
     return hashlib.sha256(content).hexdigest()[:12]
