@@ -367,7 +367,7 @@ class MXSEnv(gym.Env):
             core.append(self._elevator)
         if self.multi:
             core += [1.0 if n == self._current else 0.0 for n in self.manoeuvre_names]
-        return np.array(core, dtype=np.float32)
+        return self._float32(core)
 
     def __getstate__(self) -> dict[str, Any]:
         # JSBSim cannot be pickled: a copy is rebuilt from the constructor arguments (a fresh
@@ -399,16 +399,19 @@ class MXSEnv(gym.Env):
         return np.array([multiple * opts.SENSOR_TYPICAL[opts.SENSOR_GROUP[n]][which]
                          if n in opts.SENSOR_GROUP else 0.0 for n in self.observation_names])
 
-    def _sensed(self, obs: np.ndarray) -> np.ndarray:
-        """What the sensors report: the truth plus bias and noise, inside the observation space."""
+    def _float32(self, values: list[float]) -> np.ndarray:
+        """The observation of `values`: what the sensors report, the truth plus bias and noise
+        (one row a step of `_noise_rows`) inside the observation space, as float32. np.add
+        casts the values to float32 as np.array does and adds in float32: the same bits as
+        making the array and then adding, with one array made instead of two."""
         if self._noise_rng is None:
-            return obs
+            return np.array(values, dtype=np.float32)
         if self._noise_at == len(self._noise_rows):
             n = min(max(2 * len(self._noise_rows), _NOISE_BLOCKS[0]), _NOISE_BLOCKS[1])
             rows = (np.tile(self._bias, (n, 1)) if self._sensor_sigma is None else self._bias
                     + self._sensor_sigma * self._noise_rng.standard_normal((n, len(self._bias))))
             self._noise_rows, self._noise_at = rows.astype(np.float32), 0
-        obs += self._noise_rows[self._noise_at]
+        obs = np.add(values, self._noise_rows[self._noise_at], dtype=np.float32)
         self._noise_at += 1
         space = self.observation_space
         return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)
@@ -455,7 +458,7 @@ class MXSEnv(gym.Env):
 
     def _observe(self, s: list[float], air: tuple[float, float] | None = None) -> np.ndarray:
         if not (self.reduced or self.multi or self.air_data or self.observe_elevator):
-            return np.array(s, dtype=np.float32)
+            return self._float32(s)
         core = [s[i] for i in REDUCED] if self.reduced else list(s)
         if self.air_data:
             ua, wa = air if air is not None else self.sim.air_velocity(s)
@@ -563,7 +566,7 @@ class MXSEnv(gym.Env):
         self._steps = 0
         self._ended = False
         self.rewards[self._current].reset()
-        self._obs = self._sensed(self._observe(s))
+        self._obs = self._observe(s)
         if self.wind_tau:
             self._estimate_wind(self._obs, first=True)
         self._history = [(0.0, 0.0)]
@@ -608,7 +611,7 @@ class MXSEnv(gym.Env):
         truncated = not out.terminated and self._steps >= self.max_steps
         self._ended = out.terminated or truncated
         reason = out.reason if out.terminated else ("max_steps" if truncated else None)
-        self._obs = self._sensed(self._observe(s, (ua, wa)))
+        self._obs = self._observe(s, (ua, wa))
         if self.wind_tau:
             self._estimate_wind(self._obs)
         if self.render_mode == "rgb_array":

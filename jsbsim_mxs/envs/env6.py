@@ -131,7 +131,7 @@ class MXS6Env(MXSEnv):
 
     def _observe(self, s: list[float], air: Any = None) -> np.ndarray:
         if not (self.multi or self.air_data or self.observe_elevator):
-            return np.array(s, dtype=np.float32)
+            return self._float32(s)
         core = list(s)
         if self.air_data:
             ua, va, wa = self.sim.air_velocity3()

@@ -32,6 +32,7 @@ from .schema import (
     _SCHEMA,
     ALGO_TABLES,
     PUBLISHED_AIRSPEEDS,
+    TRAIN_WRITTEN_WHEN_SET,
     ConfigError,
     _defaults,
     _env_items,
@@ -144,11 +145,8 @@ class RunConfig:
                 items: Any = _env_items(values)
             elif table == "train":
                 items = [(k, v) for k, v in values.items()
-                         if (k, v) not in (("algo", "PPO"), ("lr_schedule", "constant"),
-                                           ("advantage_norm", "minibatch"),
-                                           ("reward_scale", ()), ("reproducible", True),
-                                           ("init_from", ""), ("until_success", False),
-                                           ("grad_clip", "global"))]
+                         if k not in TRAIN_WRITTEN_WHEN_SET or v != _SCHEMA["train"][k][0]
+                         or (k.startswith("imitate_") and values["imitate"])]
             else:
                 items = values.items()
             if table == "ppo":  # the published keys, then any others in name order
@@ -460,7 +458,7 @@ def _read(path: str | os.PathLike[str], where: str) -> str:
 
 
 _LEARNER_TRAIN_KEYS = ("n_envs", "lr_schedule", "advantage_norm", "reward_scale", "init_from",
-                       "grad_clip")
+                       "grad_clip", "imitate", "imitate_episodes", "imitate_rounds")
 
 
 def describe_changes(base: RunConfig, new: RunConfig) -> str:

@@ -54,6 +54,7 @@ from typing import Any, NamedTuple
 
 from ..envs.options import OPTIONS
 from ..envs.rewards import _PUBLISHED
+from ..flight.demonstrators import DEMONSTRATORS
 from ..manoeuvres import (
     Param,
     manoeuvre_class,
@@ -190,6 +191,11 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         # jsbsim_mxs.training.warmstart): a run folder or a model file in one; written only when set
         "init_from": ("", _Rule("a trained run folder or a model file in one, '' for none",
                                 lambda v: isinstance(v, str), str)),
+        # Pretrain PPO's policy by imitating a demonstrator, DAgger, before training
+        # (jsbsim_mxs.training.imitate): its name, '' for none; the three written only when set
+        "imitate": ("", _choice("", *DEMONSTRATORS)),
+        "imitate_episodes": (60, _int(1)),  # episodes flown per round
+        "imitate_rounds": (4, _int(0)),  # DAgger rounds after the demonstrator's own
     },
     "normalize": {  # SB3 VecNormalize; written only when obs or reward is on
         "obs": (False, _BOOL),
@@ -199,6 +205,11 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         "epsilon": (1e-8, _POSITIVE),
     },
 }
+# [train] keys a config file holds only when they differ from their defaults (the imitation's
+# counts also whenever `imitate` is set), so a published run's file is as it always was.
+TRAIN_WRITTEN_WHEN_SET = ("algo", "lr_schedule", "advantage_norm", "reward_scale", "reproducible",
+                          "init_from", "until_success", "grad_clip", "imitate",
+                          "imitate_episodes", "imitate_rounds")
 # The trainer's table of each algorithm; keys beyond _SCHEMA's are checked against SB3.
 ALGO_TABLES = {"PPO": "ppo", "SAC": "sac", "TD3": "td3"}
 _DESCRIPTION = _Rule("a string", lambda v: isinstance(v, str))

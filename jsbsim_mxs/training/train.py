@@ -47,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from ..files import make_folder, write_atomic
-from . import kernels, normalize, rewardscale, runs, warmstart
+from . import imitate, kernels, normalize, rewardscale, runs, warmstart
 from .algorithms import OFF_POLICY, build_model, model_class
 from .config import MAX_TIMESTEPS, RunConfig
 from .runs import RunError
@@ -255,7 +255,8 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
     from ..aero.fits import load_fits
 
     seed = int(cfg.train["seed"])
-    source = warmstart.check(cfg)  # before anything is written
+    imitate.check(cfg)  # before anything is written
+    source = warmstart.check(cfg)
     created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -288,6 +289,8 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
                                 tensorboard_log=str(out / runs.TB))
             if source is not None:
                 warmstart.apply(model, venv, source)
+            if cfg.train["imitate"]:
+                meta["imitate"] = imitate.pretrain(model, cfg, seed)
         except RunError:
             _undo_new_folder(out, created)
             raise

@@ -1,0 +1,158 @@
+"""Pretrain a new PPO run's policy by imitating a demonstrator (`train.imitate`), then train it.
+
+DAgger (Ross, Gordon and Bagnell, 2011, "A reduction of imitation learning and structured
+prediction to no-regret online learning"): the demonstrator flies `imitate_episodes` episodes of
+the run's own environment and the actor's mean action is fitted to its actions (mean squared
+error, each action divided by its half-range); then, `imitate_rounds` times, the policy flies as
+many episodes itself, every state it visits is labelled with the action the demonstrator would
+take there, and the actor is fitted again to everything so far. Last, the policy flies once more
+and the critic is fitted to the discounted returns (`gamma` of the run) of those flights, so that
+PPO's first advantages come from a value of the policy it improves, not from a random network.
+Only the weights change: the exploration noise (`log_std`), PPO's optimiser and every training
+env are untouched, and everything here is drawn from the run's seed, so a run is reproducible.
+
+Why: from a developed spin a freshly initialised policy almost never holds level flight, and
+PPO's seeds then differ in whether they stumble on a recovery early (docs/RESULTS.md, "Spin
+recovery"). Starting from the standard recovery every seed begins where the baseline is.
+
+The demonstrators are `jsbsim_mxs.flight.demonstrators`'. The spin's standard recovery drives the
+elevator from its present deflection, which a policy sees only with `env.observe_elevator`:
+without it the labels contradict each other and DAgger's later rounds fit worse (RESULTS).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..flight.demonstrators import DEMONSTRATORS
+from .config import RunConfig
+from .runs import RunError
+
+# The episode seeds of the demonstrations: far from the runs' own (seed + rank) and the test
+# starts of tools/spin_recovery_baseline.py (seed 1), so imitation never sees a test start.
+SEED_BASE = 1_000_000
+EPOCHS = 30  # passes over the data per fit of the actor (about 20,000 more states a round)
+CRITIC_EPOCHS = 100  # the returns reach 200 from a network that starts near 0: more passes
+MINIBATCH = 256
+LEARNING_RATE = 1e-3
+
+
+def check(cfg: RunConfig) -> None:
+    """A RunError naming the key if `cfg`'s `train.imitate` cannot be applied to its run."""
+    name = cfg.train.get("imitate", "")
+    if not name:
+        return
+    manoeuvre, six_dof, _ = DEMONSTRATORS[name]
+    where = f"train.imitate = {name!r}"
+    if cfg.train.get("init_from"):
+        raise RunError(f"{where} and train.init_from both set the first weights; choose one")
+    if cfg.algo != "PPO":
+        raise RunError(f"{where}: imitation pretrains PPO's actor and critic; train.algo is "
+                       f"{cfg.algo}")
+    if cfg.env.get("manoeuvre") != manoeuvre or bool(cfg.env["six_dof"]) != six_dof:
+        raise RunError(f"{where} demonstrates {manoeuvre} on "
+                       f"{'MXS6-v0' if six_dof else 'MXS-v0'}; this run flies "
+                       f"{cfg.env.get('manoeuvre') or cfg.env.get('manoeuvres')} on "
+                       f"{cfg.env_id().split('/')[-1]}")
+    if cfg.normalized:
+        raise RunError(f"{where}: not with [normalize] (the statistics would be those of the "
+                       "demonstrations, not of training)")
+
+
+def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] = print
+             ) -> dict[str, Any]:
+    """Fit `model`'s actor to `cfg.train.imitate`'s demonstrator by DAgger, then its critic to
+    the returns of the policy's own flights; what was done and how the policy flew, for the
+    run's metadata."""
+    import torch  # heavy, and only a training's
+
+    name = cfg.train["imitate"]
+    episodes, rounds = int(cfg.train["imitate_episodes"]), int(cfg.train["imitate_rounds"])
+    gamma = float(cfg.ppo_kwargs()["gamma"])
+    env = cfg.make_env()  # the evaluation episodes: no training-only curriculum to time against
+    demo = DEMONSTRATORS[name].start
+    policy = model.policy
+    scale = torch.as_tensor(np.maximum(np.abs(env.action_space.low),
+                                       np.abs(env.action_space.high)), dtype=torch.float32)
+    first = SEED_BASE + 10_000 * (seed % 100_000)
+
+    def fly(k: int, learner: bool) -> tuple[list, list, list, bool]:
+        obs, info = env.reset(seed=first + k)
+        teacher = demo(env)
+        states, labels, rewards, done = [], [], [], False
+        while not done:
+            label = teacher(info)
+            states.append(obs)
+            labels.append(label)
+            action = (policy.predict(obs, deterministic=True)[0] if learner else label)
+            obs, reward, terminated, truncated, info = env.step(action)
+            rewards.append(float(reward))
+            done = terminated or truncated
+        return states, labels, rewards, bool(info.get("success", False))
+
+    def fit(x: np.ndarray, y: np.ndarray, loss_of: Callable[[Any, Any], Any],
+            epochs: int = EPOCHS) -> float:
+        optimiser = torch.optim.Adam(policy.parameters(), lr=LEARNING_RATE)
+        xt, yt = torch.as_tensor(x), torch.as_tensor(y)
+        total = 0.0
+        for _ in range(epochs):
+            total = 0.0
+            order = torch.randperm(len(xt))  # torch's generator, seeded by the run
+            for i in range(0, len(xt), MINIBATCH):
+                idx = order[i:i + MINIBATCH]
+                loss = loss_of(xt[idx], yt[idx])
+                optimiser.zero_grad()
+                loss.backward()
+                optimiser.step()
+                total += float(loss.detach()) * len(idx)
+        return total / len(xt)
+
+    def actor_loss(x: Any, y: Any) -> Any:
+        return (((policy.get_distribution(x).distribution.mean - y) / scale) ** 2).mean()
+
+    def critic_loss(x: Any, y: Any) -> Any:
+        return ((policy.predict_values(x).flatten() - y) ** 2).mean()
+
+    states: list = []
+    labels: list = []
+    record: dict[str, Any] = {"demonstrator": name, "episodes": episodes, "rounds": rounds,
+                              "first_episode_seed": first, "rounds_success": []}
+    k = 0
+    policy.set_training_mode(False)
+    for r in range(rounds + 2):  # the demonstrator, `rounds` of DAgger, the critic's flights
+        flights = [fly(k + i, learner=r > 0) for i in range(episodes)]
+        k += episodes
+        success = sum(f[3] for f in flights)
+        if r > 0:
+            record["rounds_success"].append(success)
+        if r == rounds + 1:  # the policy's own flights: the critic's returns
+            returns: list[float] = []
+            for f in flights:
+                g, out = 0.0, []
+                for reward in reversed(f[2]):
+                    g = reward + gamma * g
+                    out.append(g)
+                returns += out[::-1]
+            x = np.asarray([s for f in flights for s in f[0]], np.float32)
+            target = np.asarray(returns, np.float32)
+            head = getattr(policy, "value_net", None)
+            if isinstance(head, torch.nn.Linear):  # start from the mean return, fit the rest
+                with torch.no_grad():
+                    head.bias.fill_(float(target.mean()))
+            loss = fit(x, target, critic_loss, CRITIC_EPOCHS)
+            record["critic_mse"] = round(loss, 4)
+            log(f"imitation: the policy succeeds in {success} of {episodes}; critic fitted to "
+                f"{len(x):,} returns (mse {loss:.3g})")
+            break
+        for f in flights:
+            states += f[0]
+            labels += f[1]
+        loss = fit(np.asarray(states, np.float32), np.asarray(labels, np.float32), actor_loss)
+        who = "the demonstrator" if r == 0 else "the policy"
+        log(f"imitation round {r} of {rounds}: {who} succeeds in {success} of {episodes}; actor "
+            f"fitted to {len(states):,} labelled states (mse {loss:.3g})")
+    record["labelled_states"] = len(states)
+    return record
