@@ -51,7 +51,8 @@ def _spread(model, x: np.ndarray, y: np.ndarray) -> float:
 
 def _flights(env, seeds: tuple[int, ...], policy=None) -> tuple[np.ndarray, np.ndarray, list]:
     """States, demonstrator's actions and discounted returns (gamma 0.995) of flights from
-    `seeds`' starts, flown by the demonstrator or by `policy` (deterministic)."""
+    `seeds`' starts, flown by the demonstrator or by `policy` (its actions sampled, noise and
+    all, as PPO flies it and as the critic is fitted)."""
     xs, ys, returns = [], [], []
     for seed in seeds:
         obs, info = env.reset(seed=seed)
@@ -60,7 +61,7 @@ def _flights(env, seeds: tuple[int, ...], policy=None) -> tuple[np.ndarray, np.n
             a = act(info)
             xs.append(obs)
             ys.append(a)
-            flown = a if policy is None else policy.predict(obs, deterministic=True)[0]
+            flown = a if policy is None else policy.predict(obs, deterministic=False)[0]
             obs, r, terminated, truncated, info = env.step(flown)
             rewards.append(r)
             done = terminated or truncated
@@ -89,7 +90,7 @@ def test_pretrain_fits_actor_and_critic_and_is_seeded() -> None:
     record = imitate.pretrain(model, cfg, seed=0, log=lines.append)
     after = _spread(model, x, y)
     assert after < 0.4 * before, (before, after)  # measured: 0.072 -> 0.021
-    # The critic: the returns of the fitted policy's own flights from held-out starts.
+    # The critic: the returns of the fitted policy's own noisy flights from held-out starts.
     xp, _, returns = _flights(env, (11, 12), model.policy)
     err_after = np.mean((_values(model, xp) - returns) ** 2)
     err_before = np.mean((_values(fresh, xp) - returns) ** 2)

@@ -361,3 +361,22 @@ def test_six_dof_sensor_errors_follow_its_own_layout():
         obs, *_, info = env.step(np.zeros(4, np.float32))
         assert env.observation_space.contains(obs)
     assert obs[-1] == pytest.approx(info["elevator"], abs=1e-7)  # the elevator stays exact
+
+
+def test_six_dof_sensor_noise_is_on_every_step_with_the_stated_sigma():
+    """MXS6-v0's steps report what the sensors see, not only its first observation (it once
+    added the error at the reset alone)."""
+    from jsbsim_mxs.envs.env6 import MXS6Env
+
+    true, noisy = MXS6Env("roll"), MXS6Env("roll", sensor_noise=1.0)
+    rate = [i for i, n in enumerate(noisy.observation_names) if opts.SENSOR_GROUP[n] == "rate"]
+    diffs = []
+    for seed in range(3):
+        true.reset(seed=seed)
+        noisy.reset(seed=seed)
+        for _ in range(100):
+            a = true.step(np.zeros(4, np.float32))[0]
+            b = noisy.step(np.zeros(4, np.float32))[0]
+            diffs.append((b - a)[rate])
+    sample = np.ravel(diffs)
+    assert np.std(sample) == pytest.approx(opts.SENSOR_TYPICAL["rate"][0], rel=0.08)

@@ -5,9 +5,10 @@ prediction to no-regret online learning"): the demonstrator flies `imitate_episo
 the run's own environment and the actor's mean action is fitted to its actions (mean squared
 error, each action divided by its half-range); then, `imitate_rounds` times, the policy flies as
 many episodes itself, every state it visits is labelled with the action the demonstrator would
-take there, and the actor is fitted again to everything so far. Last, the policy flies once more
-and the critic is fitted to the discounted returns (`gamma` of the run) of those flights, so that
-PPO's first advantages come from a value of the policy it improves, not from a random network.
+take there, and the actor is fitted again to everything so far. Last, the policy flies once more,
+with its exploration noise as PPO will fly it, and the critic is fitted to the discounted returns
+(`gamma` of the run) of those flights, so that PPO's first advantages come from the value of the
+policy it trains, not from a random network.
 Only the weights change: the exploration noise (`log_std`), PPO's optimiser and every training
 env are untouched, and everything here is drawn from the run's seed, so a run is reproducible.
 
@@ -79,7 +80,8 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
                                        np.abs(env.action_space.high)), dtype=torch.float32)
     first = SEED_BASE + 10_000 * (seed % 100_000)
 
-    def fly(k: int, learner: bool) -> tuple[list, list, list, bool]:
+    def fly(k: int, learner: bool, sampled: bool = False) -> tuple[list, list, list, bool]:
+        # `sampled`: the policy's actions drawn with its exploration noise, as PPO will fly it
         obs, info = env.reset(seed=first + k)
         teacher = demo(env)
         states, labels, rewards, done = [], [], [], False
@@ -87,7 +89,7 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
             label = teacher(info)
             states.append(obs)
             labels.append(label)
-            action = (policy.predict(obs, deterministic=True)[0] if learner else label)
+            action = (policy.predict(obs, deterministic=not sampled)[0] if learner else label)
             obs, reward, terminated, truncated, info = env.step(action)
             rewards.append(float(reward))
             done = terminated or truncated
@@ -123,12 +125,13 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
     k = 0
     policy.set_training_mode(False)
     for r in range(rounds + 2):  # the demonstrator, `rounds` of DAgger, the critic's flights
-        flights = [fly(k + i, learner=r > 0) for i in range(episodes)]
+        flights = [fly(k + i, learner=r > 0, sampled=r == rounds + 1)
+                   for i in range(episodes)]
         k += episodes
         success = sum(f[3] for f in flights)
         if r > 0:
             record["rounds_success"].append(success)
-        if r == rounds + 1:  # the policy's own flights: the critic's returns
+        if r == rounds + 1:  # the policy's own flights, noise and all: the critic's returns
             returns: list[float] = []
             for f in flights:
                 g, out = 0.0, []
