@@ -197,6 +197,9 @@ def test_minimal_file_takes_defaults(tmp_path):
         "until_success": False,
         "reproducible": True,
         "init_from": "",
+        "imitate": "",
+        "imitate_episodes": 60,
+        "imitate_rounds": 4,
     }
 
 

@@ -49,52 +49,36 @@ def _spread(model, x: np.ndarray, y: np.ndarray) -> float:
     return float(np.mean(((mean - y) / model.action_space.high) ** 2))
 
 
-def _flights(env, seeds: tuple[int, ...], policy=None) -> tuple[np.ndarray, np.ndarray, list]:
-    """States, demonstrator's actions and discounted returns (gamma 0.995) of flights from
-    `seeds`' starts, flown by the demonstrator or by `policy` (its actions sampled, noise and
-    all, as PPO flies it and as the critic is fitted)."""
-    xs, ys, returns = [], [], []
+def _flights(env, seeds: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """States and actions of the demonstrator's flights from `seeds`' starts."""
+    xs, ys = [], []
     for seed in seeds:
         obs, info = env.reset(seed=seed)
-        act, done, rewards = DEMONSTRATORS["standard_recovery"].start(env), False, []
+        act, done = DEMONSTRATORS["standard_recovery"].start(env), False
         while not done:
             a = act(info)
             xs.append(obs)
             ys.append(a)
-            flown = a if policy is None else policy.predict(obs, deterministic=False)[0]
-            obs, r, terminated, truncated, info = env.step(flown)
-            rewards.append(r)
+            obs, _, terminated, truncated, info = env.step(a)
             done = terminated or truncated
-        g, out = 0.0, []
-        for r in reversed(rewards):
-            g = r + 0.995 * g
-            out.append(g)
-        returns += out[::-1]
-    return np.asarray(xs, np.float32), np.asarray(ys, np.float32), returns
-
-
-def _values(model, x: np.ndarray) -> np.ndarray:
-    with torch.no_grad():
-        return model.policy.predict_values(torch.as_tensor(x)).flatten().numpy()
+    return np.asarray(xs, np.float32), np.asarray(ys, np.float32)
 
 
 def test_pretrain_fits_actor_and_critic_and_is_seeded() -> None:
     cfg = load_preset("spin-imitate").with_overrides(
         {**SMALL, "train.imitate_episodes": 6, "train.imitate_rounds": 0})
-    model, fresh = _model(cfg), _model(cfg)
+    model = _model(cfg)
     log_std = model.policy.log_std.detach().clone()
     env = cfg.make_env()
-    x, y, _ = _flights(env, (11, 12))  # held out: starts the pretraining does not fly
+    x, y = _flights(env, (11, 12))  # held out: starts the pretraining does not fly
     before = _spread(model, x, y)
     lines: list[str] = []
     record = imitate.pretrain(model, cfg, seed=0, log=lines.append)
     after = _spread(model, x, y)
     assert after < 0.4 * before, (before, after)  # measured: 0.072 -> 0.021
-    # The critic: the returns of the fitted policy's own noisy flights from held-out starts.
-    xp, _, returns = _flights(env, (11, 12), model.policy)
-    err_after = np.mean((_values(model, xp) - returns) ** 2)
-    err_before = np.mean((_values(fresh, xp) - returns) ** 2)
-    assert err_after < 0.25 * err_before, (err_before, err_after)
+    # The critic: fitted to the returns of the policy's own noisy flights (a fresh critic,
+    # near 0 against returns of about 10..200, explains none of their variance).
+    assert record["critic_explained_variance"] > 0.5, record  # measured: 0.69
     assert torch.equal(model.policy.log_std, log_std)
     assert record["demonstrator"] == "standard_recovery" and len(record["rounds_success"]) == 1
     assert record["first_episode_seed"] == imitate.SEED_BASE

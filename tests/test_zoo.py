@@ -46,7 +46,8 @@ def test_one_id_per_preset_with_its_env_settings(name: str) -> None:
     env = gym.make(preset_env_id(name))  # no kwargs: what rl-zoo3's evaluation env does
     obs, _ = env.reset(seed=0)
     n = ((7 if kwargs["reduced_observation"] else 13) + len(kwargs.get("manoeuvres", ()))
-         + ((3 if cfg.env["six_dof"] else 2) if kwargs.get("air_data") else 0))  # 6-DoF: beta
+         + ((3 if cfg.env["six_dof"] else 2) if kwargs.get("air_data") else 0)  # 6-DoF: beta
+         + bool(kwargs.get("observe_elevator")))
     assert obs.shape == env.observation_space.shape == (n,)
     env.close()
 

@@ -43,6 +43,9 @@ def _stock(model: str):
         fdm = jsbsim.FGFDMExec(None)
         fdm.set_debug_level(0)
         fdm.load_model(model)
+        # c172x and ball declare <output> files: JSBSim would write them into the working
+        # folder (30 MB for c172x) and time the disk too.
+        fdm.disable_output()
     finally:
         os.dup2(saved, 1)
         os.close(saved)

@@ -439,3 +439,4 @@ jsbsim_mxs/RunSpin-v0:  # Spin: recovery from the developed spin, white explorat
 #   jsbsim_mxs/RunF-recipe-v0: policy.critic = 'per_manoeuvre', policy.actor = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
 #   jsbsim_mxs/RunG-fast-v0: policy.critic = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
 #   jsbsim_mxs/RunG-recipe-v0: policy.critic = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
+#   jsbsim_mxs/RunSpin-imitate-v0: train.grad_clip = 'per_network'

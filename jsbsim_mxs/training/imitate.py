@@ -95,23 +95,6 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
             done = terminated or truncated
         return states, labels, rewards, bool(info.get("success", False))
 
-    def fit(x: np.ndarray, y: np.ndarray, loss_of: Callable[[Any, Any], Any],
-            epochs: int = EPOCHS) -> float:
-        optimiser = torch.optim.Adam(policy.parameters(), lr=LEARNING_RATE)
-        xt, yt = torch.as_tensor(x), torch.as_tensor(y)
-        total = 0.0
-        for _ in range(epochs):
-            total = 0.0
-            order = torch.randperm(len(xt))  # torch's generator, seeded by the run
-            for i in range(0, len(xt), MINIBATCH):
-                idx = order[i:i + MINIBATCH]
-                loss = loss_of(xt[idx], yt[idx])
-                optimiser.zero_grad()
-                loss.backward()
-                optimiser.step()
-                total += float(loss.detach()) * len(idx)
-        return total / len(xt)
-
     def actor_loss(x: Any, y: Any) -> Any:
         return (((policy.get_distribution(x).distribution.mean - y) / scale) ** 2).mean()
 
@@ -132,30 +115,60 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
         if r > 0:
             record["rounds_success"].append(success)
         if r == rounds + 1:  # the policy's own flights, noise and all: the critic's returns
-            returns: list[float] = []
-            for f in flights:
-                g, out = 0.0, []
-                for reward in reversed(f[2]):
-                    g = reward + gamma * g
-                    out.append(g)
-                returns += out[::-1]
             x = np.asarray([s for f in flights for s in f[0]], np.float32)
-            target = np.asarray(returns, np.float32)
+            target = np.asarray([g for f in flights for g in _returns(f[2], gamma)], np.float32)
             head = getattr(policy, "value_net", None)
             if isinstance(head, torch.nn.Linear):  # start from the mean return, fit the rest
                 with torch.no_grad():
                     head.bias.fill_(float(target.mean()))
-            loss = fit(x, target, critic_loss, CRITIC_EPOCHS)
+            _fit(policy, x, target, critic_loss, CRITIC_EPOCHS)
+            with torch.no_grad():
+                loss = float(critic_loss(torch.as_tensor(x), torch.as_tensor(target)))
+            explained = 1.0 - loss / max(float(target.var()), 1e-12)
             record["critic_mse"] = round(loss, 4)
-            log(f"imitation: the policy succeeds in {success} of {episodes}; critic fitted to "
-                f"{len(x):,} returns (mse {loss:.3g})")
+            record["critic_explained_variance"] = round(explained, 4)
+            log(f"imitation: the policy, with its noise, succeeds in {success} of {episodes}; "
+                f"critic fitted to {len(x):,} returns (mse {loss:.3g}, explained variance "
+                f"{explained:.3f})")
             break
         for f in flights:
             states += f[0]
             labels += f[1]
-        loss = fit(np.asarray(states, np.float32), np.asarray(labels, np.float32), actor_loss)
+        loss = _fit(policy, np.asarray(states, np.float32), np.asarray(labels, np.float32),
+                    actor_loss, EPOCHS)
         who = "the demonstrator" if r == 0 else "the policy"
         log(f"imitation round {r} of {rounds}: {who} succeeds in {success} of {episodes}; actor "
             f"fitted to {len(states):,} labelled states (mse {loss:.3g})")
     record["labelled_states"] = len(states)
     return record
+
+
+def _returns(rewards: list[float], gamma: float) -> list[float]:
+    """The discounted return from each step of one episode."""
+    g, out = 0.0, []
+    for reward in reversed(rewards):
+        g = reward + gamma * g
+        out.append(g)
+    return out[::-1]
+
+
+def _fit(policy: Any, x: np.ndarray, y: np.ndarray, loss_of: Callable[[Any, Any], Any],
+         epochs: int) -> float:
+    """Minimise `loss_of(x, y)` over `policy`'s weights with Adam in minibatches; the mean loss
+    of the last pass."""
+    import torch  # heavy, and only a training's
+
+    optimiser = torch.optim.Adam(policy.parameters(), lr=LEARNING_RATE)
+    xt, yt = torch.as_tensor(x), torch.as_tensor(y)
+    total = 0.0
+    for _ in range(epochs):
+        total = 0.0
+        order = torch.randperm(len(xt))  # torch's generator, seeded by the run
+        for i in range(0, len(xt), MINIBATCH):
+            idx = order[i:i + MINIBATCH]
+            loss = loss_of(xt[idx], yt[idx])
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            total += float(loss.detach()) * len(idx)
+    return total / len(xt)
