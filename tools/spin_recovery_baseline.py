@@ -27,18 +27,18 @@ from pathlib import Path
 import numpy as np
 
 from jsbsim_mxs.envs.env6 import MXS6Env
-from jsbsim_mxs.flight.spin import spin_starts, standard_recovery
+from jsbsim_mxs.flight.demonstrators import DEMONSTRATORS
+from jsbsim_mxs.flight.spin import spin_starts
 from jsbsim_mxs.usage import run_tool
 
 
 def fly(env: MXS6Env, start: dict[str, float], seed: int, policy=None) -> dict[str, object]:
     """One episode from `start`: the standard recovery, or `policy` (obs -> action) if given."""
     obs, info = env.reset(seed=seed, options={"state": start})
-    direction = math.copysign(1.0, start["r"])
+    recovery = DEMONSTRATORS["standard_recovery"].start(env) if policy is None else None
     t, done, stopped = 0.0, False, None
     while not done:
-        action = (standard_recovery(t, direction, info["elevator"]) if policy is None
-                  else policy(obs))
+        action = recovery(info) if recovery is not None else policy(obs)
         obs, _, terminated, truncated, info = env.step(action)
         t += 0.01
         done = terminated or truncated

@@ -51,8 +51,9 @@ import numpy as np
 
 from ..aero import physics
 from ..aero.fits import load_fits
+from ..flight.demonstrators import DEMONSTRATORS
 from ..flight.sim import Simulator, Start
-from ..flight.spin import developed_spin, spin_state, standard_recovery
+from ..flight.spin import developed_spin, spin_state
 from ..manoeuvres import StepState
 from .env import (
     _HIGH,
@@ -166,12 +167,11 @@ class MXS6Env(MXSEnv):
         """The standard recovery's first tau ~ U(0, spin_lead) s, to its first level step (see
         the module); None if it ended the episode."""
         steps = round(self.np_random.uniform(0.0, self.spin_lead) / physics.CONTROL_DT)
-        direction = math.copysign(1.0, self.sim.state()[12])  # the spin's yaw rate
+        recovery = DEMONSTRATORS["standard_recovery"].start(self)  # against the spin's yaw rate
         start = {k: info[k] for k in ("wind_spec", "airframe", "latency")}
         obs, flown = self._obs.copy(), 0
         while flown < steps and not info["terms"].get("held", 0.0):
-            obs, _, terminated, truncated, info = self.step(
-                standard_recovery(flown * physics.CONTROL_DT, direction, self._elevator))
+            obs, _, terminated, truncated, info = self.step(recovery(info))
             flown += 1
             if terminated or truncated:
                 return None
