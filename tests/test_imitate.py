@@ -117,3 +117,19 @@ def test_refused_runs_name_the_key(setting: list[str], words: str, tmp_path: Pat
     err = capsys.readouterr().err
     assert words in err and "Traceback" not in err, err
     assert not out.exists()
+
+
+def test_a_stop_request_interrupts_the_imitation_at_the_next_episode_or_pass() -> None:
+    cfg = load_preset("spin-imitate").with_overrides(SMALL)
+    model = _model(cfg)
+    before = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    calls = [0]
+
+    def stop() -> bool:  # true from the third check on: inside the first round's fit
+        calls[0] += 1
+        return calls[0] > 3
+
+    with pytest.raises(KeyboardInterrupt):
+        imitate.pretrain(model, cfg, seed=0, log=lambda _: None, stop=stop)
+    assert calls[0] == 4  # two episodes flown, one pass fitted (below), then it stopped
+    assert any(not torch.equal(v, before[k]) for k, v in model.policy.state_dict().items())

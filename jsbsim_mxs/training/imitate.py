@@ -63,11 +63,11 @@ def check(cfg: RunConfig) -> None:
                        "demonstrations, not of training)")
 
 
-def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] = print
-             ) -> dict[str, Any]:
+def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] = print,
+             stop: Callable[[], bool] = lambda: False) -> dict[str, Any]:
     """Fit `model`'s actor to `cfg.train.imitate`'s demonstrator by DAgger, then its critic to
-    the returns of the policy's own flights; what was done and how the policy flew, for the
-    run's metadata."""
+    the returns of the policy's own flights; what was done, for the run's metadata. Raises
+    KeyboardInterrupt at the next episode or pass once `stop()` is true (Ctrl-C)."""
     import torch  # heavy, and only a training's
 
     name = cfg.train["imitate"]
@@ -82,6 +82,8 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
 
     def fly(k: int, learner: bool, sampled: bool = False) -> tuple[list, list, list, bool]:
         # `sampled`: the policy's actions drawn with its exploration noise, as PPO will fly it
+        if stop():
+            raise KeyboardInterrupt
         obs, info = env.reset(seed=first + k)
         teacher = demo(env)
         states, labels, rewards, done = [], [], [], False
@@ -121,7 +123,7 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
             if isinstance(head, torch.nn.Linear):  # start from the mean return, fit the rest
                 with torch.no_grad():
                     head.bias.fill_(float(target.mean()))
-            _fit(policy, x, target, critic_loss, CRITIC_EPOCHS)
+            _fit(policy, x, target, critic_loss, CRITIC_EPOCHS, stop)
             with torch.no_grad():
                 loss = float(critic_loss(torch.as_tensor(x), torch.as_tensor(target)))
             explained = 1.0 - loss / max(float(target.var()), 1e-12)
@@ -135,7 +137,7 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
             states += f[0]
             labels += f[1]
         loss = _fit(policy, np.asarray(states, np.float32), np.asarray(labels, np.float32),
-                    actor_loss, EPOCHS)
+                    actor_loss, EPOCHS, stop)
         who = "the demonstrator" if r == 0 else "the policy"
         log(f"imitation round {r} of {rounds}: {who} succeeds in {success} of {episodes}; actor "
             f"fitted to {len(states):,} labelled states (mse {loss:.3g})")
@@ -153,7 +155,7 @@ def _returns(rewards: list[float], gamma: float) -> list[float]:
 
 
 def _fit(policy: Any, x: np.ndarray, y: np.ndarray, loss_of: Callable[[Any, Any], Any],
-         epochs: int) -> float:
+         epochs: int, stop: Callable[[], bool]) -> float:
     """Minimise `loss_of(x, y)` over `policy`'s weights with Adam in minibatches; the mean loss
     of the last pass."""
     import torch  # heavy, and only a training's
@@ -162,6 +164,8 @@ def _fit(policy: Any, x: np.ndarray, y: np.ndarray, loss_of: Callable[[Any, Any]
     xt, yt = torch.as_tensor(x), torch.as_tensor(y)
     total = 0.0
     for _ in range(epochs):
+        if stop():
+            raise KeyboardInterrupt
         total = 0.0
         order = torch.randperm(len(xt))  # torch's generator, seeded by the run
         for i in range(0, len(xt), MINIBATCH):

@@ -290,7 +290,13 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
             if source is not None:
                 warmstart.apply(model, venv, source)
             if cfg.train["imitate"]:
-                meta["imitate"] = imitate.pretrain(model, cfg, seed)
+                meta["imitate"] = imitate.pretrain(model, cfg, seed,
+                                                   stop=lambda: stop.requested is not None)
+        except KeyboardInterrupt:  # Ctrl-C while imitating: nothing trained, nothing kept
+            _undo_new_folder(out, created)
+            print("interrupted while imitating, before training; nothing was kept (the same "
+                  "command starts it over)", file=sys.stderr)
+            raise
         except RunError:
             _undo_new_folder(out, created)
             raise
