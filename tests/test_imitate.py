@@ -133,3 +133,57 @@ def test_a_stop_request_interrupts_the_imitation_at_the_next_episode_or_pass() -
         imitate.pretrain(model, cfg, seed=0, log=lambda _: None, stop=stop)
     assert calls[0] == 4  # two episodes flown, one pass fitted (below), then it stopped
     assert any(not torch.equal(v, before[k]) for k, v in model.policy.state_dict().items())
+
+
+def test_imitate_keep_adds_its_weight_times_the_imitation_gradient(tmp_path: Path) -> None:
+    weight = 0.7
+    cfg = load_preset("spin-imitate").with_overrides({**SMALL, "train.imitate_keep": weight})
+    model = _model(cfg)
+    imitate.pretrain(model, cfg, seed=0, log=lambda _: None, out=tmp_path)
+    with np.load(tmp_path / imitate.DATASET) as data:
+        x, y = torch.as_tensor(data["states"]), torch.as_tensor(data["labels"])
+    assert len(x) == len(y) > 100  # two demonstrated and two own episodes of about 100 steps
+    imitate.keep(model, cfg, tmp_path)
+    imitate.keep(model, cfg, tmp_path)  # once per model: a second call adds nothing
+    params = dict(model.policy.named_parameters())
+    # The minibatch keep's hook will draw (torch's generator at seed 3), its gradient by hand,
+    # before the step moves the weights.
+    torch.manual_seed(3)
+    idx = torch.randint(len(x), (64,))
+    model.policy.optimizer.zero_grad()
+    scale = torch.as_tensor(model.action_space.high)
+    mean = model.policy.get_distribution(x[idx]).distribution.mean
+    (((mean - y[idx]) / scale) ** 2).mean().backward()
+    expected = {k: p.grad.clone() for k, p in params.items() if p.grad is not None}
+    seen: list[dict[str, torch.Tensor]] = []
+    model.policy.optimizer.register_step_pre_hook(  # after keep's: the gradient Adam is given
+        lambda *_: seen.append({k: p.grad.clone() for k, p in params.items()
+                                if p.grad is not None}))
+    model.policy.optimizer.zero_grad()
+    torch.manual_seed(3)
+    model.policy.optimizer.step()
+    actor = [k for k in params if not k.startswith(("mlp_extractor.value_net.", "value_net."))]
+    assert len(seen) == 1 and set(seen[0]) == set(expected) == set(actor) - {"log_std"}
+    for k in seen[0]:
+        assert torch.allclose(seen[0][k], weight * expected[k], rtol=1e-5, atol=1e-9), k
+
+
+def test_a_run_keeps_its_imitation_data_and_resumes_with_it(tmp_path: Path,
+                                                             capsys: pytest.CaptureFixture
+                                                             ) -> None:
+    out = tmp_path / "run"
+    args = ["train", "--preset", "spin-imitate", "--steps", "64", "--no-progress", "--no-eval",
+            "--out", str(out), "--set=train.imitate_keep=0.5"]
+    assert main(args + [f"--set={k}={v}" for k, v in SMALL.items()]) == 0
+    assert (out / imitate.DATASET).is_file()
+    assert "imitate_keep = 0.5" in (out / "config.toml").read_text()
+    assert main(["train", "--resume", str(out), "--steps", "1024", "--no-progress"]) == 0
+    (out / imitate.DATASET).unlink()
+    capsys.readouterr()
+    assert main(["train", "--resume", str(out), "--steps", "1536", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert imitate.DATASET in err and "train.imitate_keep" in err and "Traceback" not in err
+    bad = tmp_path / "bad"
+    assert main(["train", "--preset", "spin", "--steps", "64", "--no-progress", "--out",
+                 str(bad), "--set=train.imitate_keep=1"]) == 2
+    assert "needs train.imitate" in capsys.readouterr().err and not bad.exists()

@@ -401,9 +401,8 @@ class MXSEnv(gym.Env):
 
     def _float32(self, values: list[float]) -> np.ndarray:
         """The observation of `values`: what the sensors report, the truth plus bias and noise
-        (one row a step of `_noise_rows`) inside the observation space, as float32. np.add
-        casts the values to float32 as np.array does and adds in float32: the same bits as
-        making the array and then adding, with one array made instead of two."""
+        (one row a step of `_noise_rows`) inside the observation space, as float32, added and
+        clipped in place (np.add with a list argument converts it more slowly than np.array)."""
         if self._noise_rng is None:
             return np.array(values, dtype=np.float32)
         if self._noise_at == len(self._noise_rows):
@@ -411,7 +410,8 @@ class MXSEnv(gym.Env):
             rows = (np.tile(self._bias, (n, 1)) if self._sensor_sigma is None else self._bias
                     + self._sensor_sigma * self._noise_rng.standard_normal((n, len(self._bias))))
             self._noise_rows, self._noise_at = rows.astype(np.float32), 0
-        obs = np.add(values, self._noise_rows[self._noise_at], dtype=np.float32)
+        obs = np.array(values, dtype=np.float32)
+        np.add(obs, self._noise_rows[self._noise_at], out=obs)
         self._noise_at += 1
         space = self.observation_space
         return np.minimum(np.maximum(obs, space.low, out=obs), space.high, out=obs)

@@ -12,6 +12,13 @@ policy it trains, not from a random network.
 Only the weights change: the exploration noise (`log_std`), PPO's optimiser and every training
 env are untouched, and everything here is drawn from the run's seed, so a run is reproducible.
 
+`imitate_keep` (λ > 0) keeps the imitation in PPO's loss: every PPO gradient step also descends
+λ × the actor's imitation loss on a random minibatch (PPO's `batch_size`) of the DAgger data, as in
+Rajeswaran et al. (2018, "Learning complex dexterous manipulation with deep reinforcement learning
+and demonstrations", DAPG). Its gradient is added after PPO's own clip (`keep`). The data is kept
+in the run folder (`DATASET`) so that a resumed run goes on with it; the mean loss is logged as
+`train/imitation_loss`.
+
 Why: from a developed spin a freshly initialised policy almost never holds level flight, and
 PPO's seeds then differ in whether they stumble on a recovery early (docs/RESULTS.md, "Spin
 recovery"). Starting from the standard recovery every seed begins where the baseline is.
@@ -24,6 +31,7 @@ without it the labels contradict each other and DAgger's later rounds fit worse 
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -39,12 +47,16 @@ EPOCHS = 30  # passes over the data per fit of the actor (about 20,000 more stat
 CRITIC_EPOCHS = 100  # the returns reach 200 from a network that starts near 0: more passes
 MINIBATCH = 256
 LEARNING_RATE = 1e-3
+DATASET = "imitation.npz"  # the labelled states a run with imitate_keep > 0 keeps
 
 
 def check(cfg: RunConfig) -> None:
     """A RunError naming the key if `cfg`'s `train.imitate` cannot be applied to its run."""
     name = cfg.train.get("imitate", "")
     if not name:
+        if cfg.train.get("imitate_keep", 0.0) > 0:
+            raise RunError("train.imitate_keep keeps the imitation's loss in PPO's; it needs "
+                           "train.imitate (a demonstrator)")
         return
     manoeuvre, six_dof, _ = DEMONSTRATORS[name]
     where = f"train.imitate = {name!r}"
@@ -64,9 +76,11 @@ def check(cfg: RunConfig) -> None:
 
 
 def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] = print,
-             stop: Callable[[], bool] = lambda: False) -> dict[str, Any]:
+             stop: Callable[[], bool] = lambda: False, out: Path | None = None
+             ) -> dict[str, Any]:
     """Fit `model`'s actor to `cfg.train.imitate`'s demonstrator by DAgger, then its critic to
-    the returns of the policy's own flights; what was done, for the run's metadata. Raises
+    the returns of the policy's own flights; what was done, for the run's metadata. With
+    `imitate_keep` > 0 the labelled states are written to `out / DATASET` for `keep`. Raises
     KeyboardInterrupt at the next episode or pass once `stop()` is true (Ctrl-C)."""
     import torch  # heavy, and only a training's
 
@@ -76,8 +90,7 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
     env = cfg.make_env()  # the evaluation episodes: no training-only curriculum to time against
     demo = DEMONSTRATORS[name].start
     policy = model.policy
-    scale = torch.as_tensor(np.maximum(np.abs(env.action_space.low),
-                                       np.abs(env.action_space.high)), dtype=torch.float32)
+    scale = _scale(env.action_space)
     first = SEED_BASE + 10_000 * (seed % 100_000)
 
     def fly(k: int, learner: bool, sampled: bool = False) -> tuple[list, list, list, bool]:
@@ -98,7 +111,7 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
         return states, labels, rewards, bool(info.get("success", False))
 
     def actor_loss(x: Any, y: Any) -> Any:
-        return (((policy.get_distribution(x).distribution.mean - y) / scale) ** 2).mean()
+        return _actor_loss(policy, scale, x, y)
 
     def critic_loss(x: Any, y: Any) -> Any:
         return ((policy.predict_values(x).flatten() - y) ** 2).mean()
@@ -142,7 +155,59 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
         log(f"imitation round {r} of {rounds}: {who} succeeds in {success} of {episodes}; actor "
             f"fitted to {len(states):,} labelled states (mse {loss:.3g})")
     record["labelled_states"] = len(states)
+    if out is not None and float(cfg.train["imitate_keep"]) > 0:
+        np.savez(out / DATASET, states=np.asarray(states, np.float32),
+                 labels=np.asarray(labels, np.float32))
     return record
+
+
+def keep(model: Any, cfg: RunConfig, run: Path) -> None:
+    """With `train.imitate_keep` λ > 0, make each of PPO's gradient steps also descend λ × the
+    actor's imitation loss on a random minibatch of the run's DAgger data (`run / DATASET`), in a
+    pre-step hook of the policy's optimizer registered after any clip of it; the minibatches
+    come from torch's generator, which checkpoints save, so a resumed run draws on as it would
+    have. Call once per model, after building or loading it."""
+    import torch  # heavy, and only a training's
+
+    weight = float(cfg.train.get("imitate_keep", 0.0))
+    optimiser = model.policy.optimizer
+    if weight <= 0 or getattr(optimiser, "_jsbsim_mxs_imitate_keep", False):
+        return
+    path = run / DATASET
+    try:
+        with np.load(path) as data:
+            x, y = torch.as_tensor(data["states"]), torch.as_tensor(data["labels"])
+    except (OSError, KeyError, ValueError) as exc:
+        raise RunError(f"{path}: train.imitate_keep needs the imitation's labelled states, "
+                       f"written when the run imitated ({exc})") from None
+    policy, batch = model.policy, int(cfg.ppo_kwargs()["batch_size"])
+    scale = _scale(model.action_space)
+
+    def add_imitation(_optimiser: Any, _args: Any, _kwargs: Any) -> None:
+        idx = torch.randint(len(x), (batch,))
+        with torch.enable_grad():
+            loss = weight * _actor_loss(policy, scale, x[idx], y[idx])
+            loss.backward()
+        logger = getattr(model, "_logger", None)  # set up by learn()
+        if logger is not None:
+            logger.record_mean("train/imitation_loss", float(loss.detach()) / weight)
+
+    optimiser.register_step_pre_hook(add_imitation)
+    optimiser._jsbsim_mxs_imitate_keep = True
+
+
+def _scale(space: Any) -> Any:
+    """Each action's half-range, the unit of the imitation loss."""
+    import torch  # heavy, and only a training's
+
+    return torch.as_tensor(np.maximum(np.abs(space.low), np.abs(space.high)),
+                           dtype=torch.float32)
+
+
+def _actor_loss(policy: Any, scale: Any, x: Any, y: Any) -> Any:
+    """The mean squared difference of the actor's mean action at states `x` from labels `y`,
+    each action divided by its half-range."""
+    return (((policy.get_distribution(x).distribution.mean - y) / scale) ** 2).mean()
 
 
 def _returns(rewards: list[float], gamma: float) -> list[float]:

@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from ..envs.episodes import all_succeeded, evaluate_policy, headline
 from ..files import make_folder
-from . import algorithms, normalize, rewardscale, runs
+from . import algorithms, imitate, normalize, rewardscale, runs
 from .algorithms import OFF_POLICY, clip_per_network
 from .config import RunConfig
 
@@ -330,6 +330,7 @@ def learn(run: Path, cfg: RunConfig, meta: dict[str, Any], model: Any, venv: Any
     session = Session(run, cfg, meta, start=start, total=total, progress=progress, stop=stop)
     if cfg.train["grad_clip"] == "per_network":
         clip_per_network(model, float(cfg.ppo["max_grad_norm"]))
+    imitate.keep(model, cfg, run)  # after the clip: its gradient is added unclipped
     try:
         session.update_meta(status="running")
         if total > start:

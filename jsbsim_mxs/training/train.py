@@ -291,7 +291,8 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
                 warmstart.apply(model, venv, source)
             if cfg.train["imitate"]:
                 meta["imitate"] = imitate.pretrain(model, cfg, seed,
-                                                   stop=lambda: stop.requested is not None)
+                                                   stop=lambda: stop.requested is not None,
+                                                   out=out)
         except KeyboardInterrupt:  # Ctrl-C while imitating: nothing trained, nothing kept
             _undo_new_folder(out, created)
             print("interrupted while imitating, before training; nothing was kept (the same "
