@@ -56,7 +56,7 @@ def fly(env: MXS6Env, start: dict[str, float], seed: int, policy=None) -> dict[s
 def _summary(rows: list[dict[str, object]]) -> str:
     ok = [r["lost_m"] for r in rows if r["success"]]
     return (f"recovered (level test met): {len(ok)} of {len(rows)}"
-            + (f", median height lost {np.median(ok):.1f} m" if ok else ""))
+            + (f", median height lost {np.median(ok):.2f} m" if ok else ""))
 
 
 def _run_env(run: str):

@@ -7,8 +7,10 @@ and a misspelt key is an error naming the valid ones rather than a TypeError min
 A value must fit the parameter's annotation in a form TOML can write (a number, a bool, a string,
 a list, a table); keywords that take Python objects (classes, schedules, devices) cannot be set
 from a file, and those the trainer sets itself (env, seed, the network shape, ...) are refused
-with a pointer to where they are set. ``action_noise`` (SAC, TD3) is the one exception: a number,
-the sigma of Gaussian noise added to the [-1, 1] action while exploring.
+with a pointer to where they are set. Two exceptions: ``action_noise`` (SAC, TD3) is a number,
+the sigma of Gaussian noise added to the [-1, 1] action while exploring; and PPO's
+``policy.log_std_init`` may also be a list, one initial log standard deviation per action
+(SB3 takes one for all), set on the policy after SB3 builds it.
 
 SB3 (and so torch) is imported only when a config needs these checks: the published presets use
 just the ten PPO keys the config schema knows and load without it.
@@ -26,6 +28,7 @@ from typing import Any
 ALGORITHMS = ("PPO", "SAC", "TD3")
 OFF_POLICY = ("SAC", "TD3")  # replay buffer, train_freq; no rollouts
 NOISE_KEY = "action_noise"
+LOG_STD_KEY = "log_std_init"
 # Keywords the trainer sets itself, and where a config sets them instead.
 _OWN_ALGO = {"policy": "MlpPolicy, always", "env": "the run's env", "seed": "train.seed",
              "verbose": "the trainer", "device": "the trainer (CPU)",
@@ -217,6 +220,13 @@ def check(algo: str, kind: str, dotted: str, value: Any, extra_valid: tuple[str,
                                f"the [-1, 1] action), got {value!r}")
         return float(value)
     ann = params[key].annotation
+    if kind == "policy" and key == LOG_STD_KEY and isinstance(value, list):
+        ok = bool(value) and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                 and math.isfinite(v) for v in value)
+        if not ok:
+            raise KeywordError(f"{dotted} must be a number or a list of numbers (one per "
+                               f"action), got {value!r}")
+        return [float(v) for v in value]
     what = _what(ann)
     if what is None:
         raise KeywordError(f"{dotted} takes a Python object ({ann}), which a config cannot "
@@ -247,11 +257,30 @@ def build_model(algo: str, venv: Any, kwargs: dict[str, Any], *, seed: int,
     ``kwargs["policy"]`` if given (a class), else MlpPolicy."""
     kwargs = dict(kwargs)
     policy = kwargs.pop("policy", "MlpPolicy")
+    per_action = kwargs.get("policy_kwargs", {}).get(LOG_STD_KEY)
+    if isinstance(per_action, (list, tuple)):
+        import numpy as np
+
+        n = int(np.prod(venv.action_space.shape))
+        if len(per_action) != n:
+            raise KeywordError(f"policy.{LOG_STD_KEY} lists {len(per_action)} values; this "
+                               f"env has {n} actions")
+        kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], LOG_STD_KEY: 0.0}
     if NOISE_KEY in kwargs:
         import numpy as np
         from stable_baselines3.common.noise import NormalActionNoise
 
         n = int(np.prod(venv.action_space.shape))
         kwargs[NOISE_KEY] = NormalActionNoise(np.zeros(n), kwargs[NOISE_KEY] * np.ones(n))
-    return model_class(algo)(policy, venv, seed=seed, device="cpu", verbose=0,
-                             tensorboard_log=tensorboard_log, **kwargs)
+    model = model_class(algo)(policy, venv, seed=seed, device="cpu", verbose=0,
+                              tensorboard_log=tensorboard_log, **kwargs)
+    if isinstance(per_action, (list, tuple)):
+        import torch  # heavy, and only a training's
+
+        log_std = getattr(model.policy, "log_std", None)
+        if not isinstance(log_std, torch.nn.Parameter) or log_std.shape != (len(per_action),):
+            raise KeywordError(f"policy.{LOG_STD_KEY} as a list sets PPO's Gaussian noise, one "
+                               "value per action; this policy has no such vector (gSDE?)")
+        with torch.no_grad():
+            log_std.copy_(torch.as_tensor(per_action, dtype=log_std.dtype))
+    return model
