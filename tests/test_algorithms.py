@@ -74,6 +74,8 @@ BAD = [
      "unknown key policy.log_std_init (not a keyword of TD3's policy)"),
     ("[normalize]\nobs = 1\n", "normalize.obs must be true or false"),
     ("[normalize]\nclip = 3\n", "unknown key normalize.clip"),
+    ("[policy]\nlog_std_init = [-1.0, \"a\"]\n", "a number or a list of numbers"),
+    ("[policy]\nlog_std_init = []\n", "a number or a list of numbers"),
 ]
 
 
@@ -85,6 +87,24 @@ def test_bad_trainer_settings_are_one_line_errors(tmp_path: Path, text: str, mes
         load_config(path)
     assert str(info.value).startswith(f"{path}: ") and message in str(info.value)
     assert "\n" not in str(info.value)
+
+
+def test_log_std_init_per_action_sets_each_actions_noise_and_round_trips(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "run"
+    assert main(["train", "--preset", "E", "--steps", "64", "--no-eval", "--no-progress",
+                 "--out", str(out), "--set", "policy.log_std_init=[-1.5, -4.0]"]) == 0
+    assert "log_std_init = [-1.5, -4.0]" in (out / runs.CONFIG).read_text()
+    model = runs.load_model(out, runs.MODEL)
+    # one PPO update moves log_std by at most a few learning rates from where it started
+    assert np.allclose(model.policy.log_std.detach().numpy(), [-1.5, -4.0], atol=0.05)
+    assert load_config(out / runs.CONFIG).policy["log_std_init"] == [-1.5, -4.0]
+    bad = tmp_path / "bad"
+    assert main(["train", "--preset", "E", "--steps", "64", "--no-progress", "--out", str(bad),
+                 "--set", "policy.log_std_init=[-1.0, -2.0, -3.0]"]) == 2
+    err = capsys.readouterr().err
+    assert "policy.log_std_init lists 3 values; this env has 2 actions" in err
+    assert "Traceback" not in err and not bad.exists()
 
 
 def test_cli_refuses_an_unknown_keyword_and_writes_nothing(tmp_path: Path,

@@ -13,6 +13,7 @@ from jsbsim_mxs.aero.fits import load_fits
 from jsbsim_mxs.aero.lateral import LateralModel, LateralParams
 from jsbsim_mxs.envs.env import MXSEnv
 from jsbsim_mxs.envs.env6 import MXS6Env
+from jsbsim_mxs.flight.demonstrators import standard_recovery_controller
 from jsbsim_mxs.flight.sim import Simulator
 from jsbsim_mxs.flight.spin import (
     SpinInputs,
@@ -189,3 +190,23 @@ def test_spin_lead_flies_the_standard_recovery_first_and_only_in_training() -> N
         "env.manoeuvre": "spin_recovery", "env.start": "spin", "env.spin_lead": 1.5})
     assert cfg.env_kwargs(training=True)["spin_lead"] == 1.5
     assert "spin_lead" not in cfg.env_kwargs() and cfg.make_env().spin_lead == 0.0
+
+
+
+def test_the_standard_recovery_controller_takes_other_timings() -> None:
+    env = MXS6Env(manoeuvre="spin_recovery", start="spin")
+    timing = {"forward_deg": -5.0, "pull_deg": 3.0, "pull_s": 1.0}
+    _, info = env.reset(seed=2)
+    direction = math.copysign(1.0, env.sim.state()[12])
+    act = standard_recovery_controller(env, **timing)
+    pulled = None
+    for k in range(160):  # across both switches: 0.5 s, then 1.5 s
+        if k == 140:
+            pulled = info["elevator"]
+        a = act(info)
+        assert np.array_equal(a, standard_recovery(k * 0.01, direction, info["elevator"],
+                                                   **timing)), k
+        _, _, terminated, truncated, info = env.step(a)
+        if terminated or truncated:
+            break
+    assert k == 159 and pulled == pytest.approx(math.radians(3.0))  # the pull, nose-up

@@ -12,14 +12,20 @@ the baseline's, then how many of the run's training episodes recovered (its moni
 With `--scan` every checkpoint of each run (and its best and final models) flies the starts
 instead, one line each: model selection on starts of your choosing (use a `--seed` other than
 the test starts', e.g. 2 for validation, then fly the chosen model on seed 1 with `--model`).
+With `--pull-deg`, `--pull-s`, `--forward-deg` or `--opposite-s` (each one or more values) the
+standard recovery flies every combination of those timings instead, one line each: how its
+timings were chosen, and how much they matter (docs/RESULTS.md, "Spin recovery").
 Usage: python tools/spin_recovery_baseline.py [--episodes 20] [--seed 1] [--run RUN ...]
            [--best | --model checkpoints/ckpt_N_steps.zip | --scan]
+       python tools/spin_recovery_baseline.py [--seed 0] [--pull-deg 0 1 2] [--pull-s 1 1.5] ...
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import inspect
+import itertools
 import math
 import sys
 from pathlib import Path
@@ -27,15 +33,21 @@ from pathlib import Path
 import numpy as np
 
 from jsbsim_mxs.envs.env6 import MXS6Env
-from jsbsim_mxs.flight.demonstrators import DEMONSTRATORS
-from jsbsim_mxs.flight.spin import spin_starts
+from jsbsim_mxs.flight.demonstrators import standard_recovery_controller
+from jsbsim_mxs.flight.spin import spin_starts, standard_recovery
 from jsbsim_mxs.usage import run_tool
 
+TIMINGS = ("forward_deg", "opposite_s", "pull_deg", "pull_s")  # standard_recovery's own
 
-def fly(env: MXS6Env, start: dict[str, float], seed: int, policy=None) -> dict[str, object]:
-    """One episode from `start`: the standard recovery, or `policy` (obs -> action) if given."""
+
+def fly(env: MXS6Env, start: dict[str, float], seed: int, policy=None,
+        timing: dict[str, float] | None = None) -> dict[str, object]:
+    """One episode from `start`: the standard recovery (with `timing`'s values if given), or
+    `policy` (obs -> action) if given."""
     obs, info = env.reset(seed=seed, options={"state": start})
-    recovery = DEMONSTRATORS["standard_recovery"].start(env) if policy is None else None
+    recovery = None
+    if policy is None:
+        recovery = standard_recovery_controller(env, **(timing or {}))
     t, done, stopped = 0.0, False, None
     while not done:
         action = recovery(info) if recovery is not None else policy(obs)
@@ -123,9 +135,25 @@ def main() -> None:
                                         "checkpoints/ckpt_300000_steps.zip")
     which.add_argument("--scan", action="store_true",
                        help="every checkpoint, then the best and final models")
+    defaults = inspect.signature(standard_recovery).parameters
+    for name in TIMINGS:
+        ap.add_argument(f"--{name.replace('_', '-')}", type=float, nargs="+",
+                        help=f"standard recovery: {name} values to fly (default "
+                             f"{defaults[name].default:g})")
     args = ap.parse_args()
     starts = spin_starts(args.episodes, args.seed)
     env = MXS6Env(manoeuvre="spin_recovery")
+    if any(getattr(args, name) for name in TIMINGS):
+        if args.run:
+            raise SystemExit("spin_recovery_baseline: timings fly the standard recovery; "
+                             "not with --run")
+        values = [getattr(args, n) or [defaults[n].default] for n in TIMINGS]
+        for combo in itertools.product(*values):
+            timing = dict(zip(TIMINGS, combo, strict=True))
+            rows = [fly(env, st, args.seed + k, timing=timing) for k, st in enumerate(starts)]
+            print(" ".join(f"{n} {v:g}" for n, v in timing.items()) + f": {_summary(rows)}",
+                  flush=True)
+        return
     rows = [fly(env, st, args.seed + k) for k, st in enumerate(starts)]
     if args.run:
         print(f"baseline (standard recovery): {_summary(rows)}")

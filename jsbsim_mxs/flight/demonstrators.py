@@ -29,18 +29,20 @@ class Demonstrator(NamedTuple):
     start: Callable[[Any], Controller]  # env just reset -> the episode's controller
 
 
-def _standard_recovery(env: Any) -> Controller:
+def standard_recovery_controller(env: Any, **timing: float) -> Controller:
+    """The standard recovery for an MXS6-v0 env just reset into a spin, with `timing` any of
+    `standard_recovery`'s forward_deg, opposite_s, pull_deg and pull_s (else its own)."""
     direction = math.copysign(1.0, env.sim.state()[12])  # the spin's yaw rate at the start
     steps = [0]
 
     def act(info: dict[str, Any]) -> np.ndarray:
         t = steps[0] * physics.CONTROL_DT
         steps[0] += 1
-        return standard_recovery(t, direction, info["elevator"])
+        return standard_recovery(t, direction, info["elevator"], **timing)
 
     return act
 
 
 DEMONSTRATORS: dict[str, Demonstrator] = {
-    "standard_recovery": Demonstrator("spin_recovery", True, _standard_recovery),
+    "standard_recovery": Demonstrator("spin_recovery", True, standard_recovery_controller),
 }

@@ -259,9 +259,7 @@ def build_model(algo: str, venv: Any, kwargs: dict[str, Any], *, seed: int,
     policy = kwargs.pop("policy", "MlpPolicy")
     per_action = kwargs.get("policy_kwargs", {}).get(LOG_STD_KEY)
     if isinstance(per_action, (list, tuple)):
-        import numpy as np
-
-        n = int(np.prod(venv.action_space.shape))
+        n = math.prod(venv.action_space.shape)
         if len(per_action) != n:
             raise KeywordError(f"policy.{LOG_STD_KEY} lists {len(per_action)} values; this "
                                f"env has {n} actions")

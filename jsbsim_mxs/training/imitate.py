@@ -30,6 +30,7 @@ without it the labels contradict each other and DAgger's later rounds fit worse 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -79,9 +80,8 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
              stop: Callable[[], bool] = lambda: False, out: Path | None = None
              ) -> dict[str, Any]:
     """Fit `model`'s actor to `cfg.train.imitate`'s demonstrator by DAgger, then its critic to
-    the returns of the policy's own flights; what was done, for the run's metadata. With
-    `imitate_keep` > 0 the labelled states are written to `out / DATASET` for `keep`. Raises
-    KeyboardInterrupt at the next episode or pass once `stop()` is true (Ctrl-C)."""
+    the returns of the policy's own flights; what was done, for the run's metadata (the data
+    to `out / DATASET` for `keep`). KeyboardInterrupt at the next episode or pass once `stop()`."""
     import torch  # heavy, and only a training's
 
     name = cfg.train["imitate"]
@@ -110,8 +110,7 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
             done = terminated or truncated
         return states, labels, rewards, bool(info.get("success", False))
 
-    def actor_loss(x: Any, y: Any) -> Any:
-        return _actor_loss(policy, scale, x, y)
+    actor_loss = functools.partial(_actor_loss, policy, scale)
 
     def critic_loss(x: Any, y: Any) -> Any:
         return ((policy.predict_values(x).flatten() - y) ** 2).mean()
@@ -155,10 +154,15 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
         log(f"imitation round {r} of {rounds}: {who} succeeds in {success} of {episodes}; actor "
             f"fitted to {len(states):,} labelled states (mse {loss:.3g})")
     record["labelled_states"] = len(states)
+    _save_dataset(out, cfg, states, labels)
+    return record
+
+
+def _save_dataset(out: Path | None, cfg: RunConfig, states: list, labels: list) -> None:
+    """Keep the labelled states in the run folder when PPO goes on using them (`keep`)."""
     if out is not None and float(cfg.train["imitate_keep"]) > 0:
         np.savez(out / DATASET, states=np.asarray(states, np.float32),
                  labels=np.asarray(labels, np.float32))
-    return record
 
 
 def keep(model: Any, cfg: RunConfig, run: Path) -> None:
@@ -170,8 +174,10 @@ def keep(model: Any, cfg: RunConfig, run: Path) -> None:
     import torch  # heavy, and only a training's
 
     weight = float(cfg.train.get("imitate_keep", 0.0))
+    if weight <= 0:
+        return
     optimiser = model.policy.optimizer
-    if weight <= 0 or getattr(optimiser, "_jsbsim_mxs_imitate_keep", False):
+    if getattr(optimiser, "_jsbsim_mxs_imitate_keep", False):
         return
     path = run / DATASET
     try:
