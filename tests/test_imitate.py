@@ -180,9 +180,11 @@ def test_a_run_keeps_its_imitation_data_and_resumes_with_it(tmp_path: Path,
     assert main(["train", "--resume", str(out), "--steps", "1024", "--no-progress"]) == 0
     (out / imitate.DATASET).unlink()
     capsys.readouterr()
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
     assert main(["train", "--resume", str(out), "--steps", "1536", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert imitate.DATASET in err and "train.imitate_keep" in err and "Traceback" not in err
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
     bad = tmp_path / "bad"
     assert main(["train", "--preset", "spin", "--steps", "64", "--no-progress", "--out",
                  str(bad), "--set=train.imitate_keep=1"]) == 2

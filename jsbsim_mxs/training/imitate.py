@@ -165,6 +165,14 @@ def _save_dataset(out: Path | None, cfg: RunConfig, states: list, labels: list) 
                  labels=np.asarray(labels, np.float32))
 
 
+def require_data(cfg: RunConfig, run: Path) -> None:
+    """A RunError naming the file if a run that keeps the imitation (`imitate_keep` > 0) has
+    lost its labelled states: checked before a resume writes anything."""
+    if float(cfg.train.get("imitate_keep", 0.0)) > 0 and not (run / DATASET).is_file():
+        raise RunError(f"{run / DATASET}: missing; train.imitate_keep needs the imitation's "
+                       "labelled states, written when the run imitated (train it again)")
+
+
 def keep(model: Any, cfg: RunConfig, run: Path) -> None:
     """With `train.imitate_keep` λ > 0, make each of PPO's gradient steps also descend λ × the
     actor's imitation loss on a random minibatch of the run's DAgger data (`run / DATASET`), in a

@@ -327,10 +327,10 @@ def learn(run: Path, cfg: RunConfig, meta: dict[str, Any], model: Any, venv: Any
 
     A stop requested before or during learning ends it at the next step, with a checkpoint of
     the last update; raises KeyboardInterrupt then."""
-    session = Session(run, cfg, meta, start=start, total=total, progress=progress, stop=stop)
     if cfg.train["grad_clip"] == "per_network":
         clip_per_network(model, float(cfg.ppo["max_grad_norm"]))
     imitate.keep(model, cfg, run)  # after the clip: its gradient is added unclipped
+    session = Session(run, cfg, meta, start=start, total=total, progress=progress, stop=stop)
     try:
         session.update_meta(status="running")
         if total > start:

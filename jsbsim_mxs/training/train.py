@@ -367,6 +367,7 @@ def resume_run(run: Path, *, steps: int | None = None, progress: bool = True,
     if runs.killed_before_checkpoint(run):  # nothing to continue from: the same run again
         return _start_over(run, cfg, steps, progress, argv)
     total, start_file, start, notes = _resume_point(run, cfg, meta, steps)
+    imitate.require_data(cfg, run)
     # A run from before kernels were recorded trained on the machine's own: resume it on those.
     reproducible = bool(cfg.train["reproducible"]) and "kernels" in meta
     chosen = _kernels(reproducible)
