@@ -55,7 +55,7 @@ def check(cfg: RunConfig) -> None:
     """A RunError naming the key if `cfg`'s `train.imitate` cannot be applied to its run."""
     name = cfg.train.get("imitate", "")
     if not name:
-        if cfg.train.get("imitate_keep", 0.0) > 0:
+        if _weight(cfg) > 0:
             raise RunError("train.imitate_keep keeps the imitation's loss in PPO's; it needs "
                            "train.imitate (a demonstrator)")
         return
@@ -158,9 +158,14 @@ def pretrain(model: Any, cfg: RunConfig, seed: int, log: Callable[[str], None] =
     return record
 
 
+def _weight(cfg: RunConfig) -> float:
+    """λ of `train.imitate_keep`: 0 when PPO trains alone after the imitation."""
+    return float(cfg.train.get("imitate_keep", 0.0))
+
+
 def _save_dataset(out: Path | None, cfg: RunConfig, states: list, labels: list) -> None:
     """Keep the labelled states in the run folder when PPO goes on using them (`keep`)."""
-    if out is not None and float(cfg.train["imitate_keep"]) > 0:
+    if out is not None and _weight(cfg) > 0:
         np.savez(out / DATASET, states=np.asarray(states, np.float32),
                  labels=np.asarray(labels, np.float32))
 
@@ -168,9 +173,13 @@ def _save_dataset(out: Path | None, cfg: RunConfig, states: list, labels: list) 
 def require_data(cfg: RunConfig, run: Path) -> None:
     """A RunError naming the file if a run that keeps the imitation (`imitate_keep` > 0) has
     lost its labelled states: checked before a resume writes anything."""
-    if float(cfg.train.get("imitate_keep", 0.0)) > 0 and not (run / DATASET).is_file():
-        raise RunError(f"{run / DATASET}: missing; train.imitate_keep needs the imitation's "
-                       "labelled states, written when the run imitated (train it again)")
+    if _weight(cfg) > 0 and not (run / DATASET).is_file():
+        raise _data_error(run / DATASET, "missing")
+
+
+def _data_error(path: Path, why: str) -> RunError:
+    return RunError(f"{path}: {why}; train.imitate_keep needs the imitation's labelled states, "
+                    "written when the run imitated (train it again)")
 
 
 def keep(model: Any, cfg: RunConfig, run: Path) -> None:
@@ -181,19 +190,18 @@ def keep(model: Any, cfg: RunConfig, run: Path) -> None:
     have. Call once per model, after building or loading it."""
     import torch  # heavy, and only a training's
 
-    weight = float(cfg.train.get("imitate_keep", 0.0))
+    weight = _weight(cfg)
     if weight <= 0:
         return
     optimiser = model.policy.optimizer
     if getattr(optimiser, "_jsbsim_mxs_imitate_keep", False):
         return
-    path = run / DATASET
+    require_data(cfg, run)
     try:
-        with np.load(path) as data:
+        with np.load(run / DATASET) as data:
             x, y = torch.as_tensor(data["states"]), torch.as_tensor(data["labels"])
     except (OSError, KeyError, ValueError) as exc:
-        raise RunError(f"{path}: train.imitate_keep needs the imitation's labelled states, "
-                       f"written when the run imitated ({exc})") from None
+        raise _data_error(run / DATASET, f"unreadable ({exc})") from None
     policy, batch = model.policy, int(cfg.ppo_kwargs()["batch_size"])
     scale = _scale(model.action_space)
 

@@ -48,7 +48,7 @@ from typing import Any
 
 from ..files import make_folder, write_atomic
 from . import imitate, kernels, normalize, rewardscale, runs, warmstart
-from .algorithms import OFF_POLICY, build_model, model_class
+from .algorithms import OFF_POLICY, KeywordError, build_model, model_class
 from .config import MAX_TIMESTEPS, RunConfig
 from .runs import RunError
 from .session import (
@@ -301,6 +301,9 @@ def _new_run(cfg: RunConfig, out: Path, requested: int, total: int, argv: list[s
         except RunError:
             _undo_new_folder(out, created)
             raise
+        except KeywordError as exc:  # a setting only the built model can check (its length)
+            _undo_new_folder(out, created)
+            raise RunError(f"{cfg.source}: {exc}; nothing was written") from None
         except Exception as exc:
             # Nothing trained: leave the folder as it was (absent or empty), and say which
             # setting the trainer refused (SB3 checks some values only in its constructor).
