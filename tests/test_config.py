@@ -201,6 +201,7 @@ def test_minimal_file_takes_defaults(tmp_path):
         "imitate_episodes": 60,
         "imitate_rounds": 4,
         "imitate_keep": 0.0,
+        "imitate_keep_schedule": "constant",
     }
 
 

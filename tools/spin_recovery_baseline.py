@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from jsbsim_mxs.envs.env6 import MXS6Env
-from jsbsim_mxs.flight.demonstrators import standard_recovery_controller
+from jsbsim_mxs.flight.demonstrators import DEMONSTRATORS, standard_recovery_controller
 from jsbsim_mxs.flight.spin import spin_starts, standard_recovery
 from jsbsim_mxs.usage import run_tool
 
@@ -41,12 +41,14 @@ TIMINGS = ("forward_deg", "opposite_s", "pull_deg", "pull_s")  # standard_recove
 
 
 def fly(env: MXS6Env, start: dict[str, float], seed: int, policy=None,
-        timing: dict[str, float] | None = None) -> dict[str, object]:
+        timing: dict[str, float] | None = None, demonstrator: str = "") -> dict[str, object]:
     """One episode from `start`: the standard recovery (with `timing`'s values if given), or
-    `policy` (obs -> action) if given."""
+    the named `demonstrator`, or `policy` (obs -> action) if given."""
     obs, info = env.reset(seed=seed, options={"state": start})
     recovery = None
-    if policy is None:
+    if demonstrator:
+        recovery = DEMONSTRATORS[demonstrator].start(env)
+    elif policy is None:
         recovery = standard_recovery_controller(env, **(timing or {}))
     t, done, stopped = 0.0, False, None
     while not done:
@@ -135,6 +137,10 @@ def main() -> None:
                                         "checkpoints/ckpt_300000_steps.zip")
     which.add_argument("--scan", action="store_true",
                        help="every checkpoint, then the best and final models")
+    ap.add_argument("--demonstrator", choices=[n for n, d in DEMONSTRATORS.items()
+                                               if d.manoeuvre == "spin_recovery"
+                                               and n != "standard_recovery"],
+                    help="also fly this demonstrator (jsbsim_mxs.flight.demonstrators)")
     defaults = inspect.signature(standard_recovery).parameters
     for name in TIMINGS:
         ap.add_argument(f"--{name.replace('_', '-')}", type=float, nargs="+",
@@ -155,8 +161,14 @@ def main() -> None:
                   flush=True)
         return
     rows = [fly(env, st, args.seed + k) for k, st in enumerate(starts)]
-    if args.run:
+    if args.demonstrator:
+        shown = [fly(env, st, args.seed + k, demonstrator=args.demonstrator)
+                 for k, st in enumerate(starts)]
         print(f"baseline (standard recovery): {_summary(rows)}")
+        print(f"demonstrator {args.demonstrator}: {_summary(shown)}", flush=True)
+    if args.run:
+        if not args.demonstrator:
+            print(f"baseline (standard recovery): {_summary(rows)}")
         from jsbsim_mxs.training.runs import RunError
 
         for run in args.run:
@@ -170,6 +182,8 @@ def main() -> None:
                 print(f"{run} training episodes recovered: {_trained(run)}", flush=True)
             except RunError as exc:
                 raise SystemExit(f"spin_recovery_baseline: {exc}") from None
+        return
+    if args.demonstrator:
         return
     print(f"{'ep':>3} {'end':>10} {'ok':>3} {'at s':>5} {'stop s':>7} {'lost@stop':>9} "
           f"{'bank':>6} {'pitch':>6} {'lost m':>7}")

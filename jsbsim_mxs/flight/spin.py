@@ -203,22 +203,28 @@ def spin_starts(n: int, seed: int, entry: SpinInputs = SPIN_ENTRY) -> list[dict[
     return [spin_state(spin, rng, entry) for _ in range(n)]
 
 
+# The 15 m/s level trim (elevator deg, throttle) a recovery ends in, and MXS6-v0's bound on its
+# elevator-rate action (rad/s), which recoveries drive the elevator at.
+LEVEL_TRIM = (-4.388, 0.2433)
+RATE_LIMIT = math.radians(60.0)
+
+
 def standard_recovery(t: float, direction: float, elevator: float,
-                      opposite_s: float = 0.5, forward_deg: float = -10.0,
-                      pull_deg: float = 0.0, pull_s: float = 1.5,
-                      trim: tuple[float, float] = (-4.388, 0.2433)) -> np.ndarray:
+                      opposite_s: float = 0.3, forward_deg: float = -5.0,
+                      pull_deg: float = 3.0, pull_s: float = 1.25,
+                      trim: tuple[float, float] = LEVEL_TRIM) -> np.ndarray:
     """The open-loop standard recovery as an MXS6-v0 action at time `t` (s) of a spin turning
     `direction` (+1 right): power off, ailerons neutral, full opposite rudder and the elevator
     forward to `forward_deg` for `opposite_s`; then rudder centred and the elevator at
     `pull_deg` for `pull_s` to pull out of the dive; then the 15 m/s trim (`trim`: elevator
     deg, throttle). The elevator is driven at the env's rate limit towards each target from
-    `elevator` (rad), the position now. Timings from a small scan (docs/LATERAL.md)."""
+    `elevator` (rad), the position now. Timings: the best of 135 on seed 0's starts
+    (docs/LATERAL.md, "The standard recovery's timing")."""
     if t < opposite_s:
         target, throttle, rudder = forward_deg, 0.0, direction * FULL_RUDDER
     elif t < opposite_s + pull_s:
         target, throttle, rudder = pull_deg, 0.0, 0.0
     else:
         target, throttle, rudder = trim[0], trim[1], 0.0
-    limit = math.radians(60.0)
-    rate = float(np.clip((math.radians(target) - elevator) / 0.01, -limit, limit))
+    rate = float(np.clip((math.radians(target) - elevator) / 0.01, -RATE_LIMIT, RATE_LIMIT))
     return np.array([rate, throttle, 0.0, rudder], np.float32)

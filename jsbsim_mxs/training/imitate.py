@@ -59,6 +59,9 @@ def check(cfg: RunConfig) -> None:
             raise RunError("train.imitate_keep keeps the imitation's loss in PPO's; it needs "
                            "train.imitate (a demonstrator)")
         return
+    if _falls(cfg) and _weight(cfg) <= 0:
+        raise RunError("train.imitate_keep_schedule = 'linear' lowers train.imitate_keep over "
+                       "the run; it needs train.imitate_keep > 0")
     manoeuvre, six_dof, _ = DEMONSTRATORS[name]
     where = f"train.imitate = {name!r}"
     if cfg.train.get("init_from"):
@@ -163,6 +166,11 @@ def _weight(cfg: RunConfig) -> float:
     return float(cfg.train.get("imitate_keep", 0.0))
 
 
+def _falls(cfg: RunConfig) -> bool:
+    """Whether λ falls linearly to 0 over the run (`train.imitate_keep_schedule`)."""
+    return cfg.train.get("imitate_keep_schedule", "constant") == "linear"
+
+
 def _save_dataset(out: Path | None, cfg: RunConfig, states: list, labels: list) -> None:
     """Keep the labelled states in the run folder when PPO goes on using them (`keep`)."""
     if out is not None and _weight(cfg) > 0:
@@ -184,10 +192,11 @@ def _data_error(path: Path, why: str) -> RunError:
 
 def keep(model: Any, cfg: RunConfig, run: Path) -> None:
     """With `train.imitate_keep` λ > 0, make each of PPO's gradient steps also descend λ × the
-    actor's imitation loss on a random minibatch of the run's DAgger data (`run / DATASET`), in a
-    pre-step hook of the policy's optimizer registered after any clip of it; the minibatches
-    come from torch's generator, which checkpoints save, so a resumed run draws on as it would
-    have. Call once per model, after building or loading it."""
+    actor's imitation loss (λ × SB3's remaining progress with `imitate_keep_schedule` "linear")
+    on a random minibatch of the run's DAgger data (`run / DATASET`), in a pre-step hook of the
+    policy's optimizer registered after any clip of it; the minibatches come from torch's
+    generator, which checkpoints save, so a resumed run draws on as it would have. Call once
+    per model, after building or loading it."""
     import torch  # heavy, and only a training's
 
     weight = _weight(cfg)
@@ -203,16 +212,19 @@ def keep(model: Any, cfg: RunConfig, run: Path) -> None:
     except (OSError, KeyError, ValueError) as exc:
         raise _data_error(run / DATASET, f"unreadable ({exc})") from None
     policy, batch = model.policy, int(cfg.ppo_kwargs()["batch_size"])
-    scale = _scale(model.action_space)
+    scale, falls = _scale(model.action_space), _falls(cfg)
 
     def add_imitation(_optimiser: Any, _args: Any, _kwargs: Any) -> None:
-        idx = torch.randint(len(x), (batch,))
+        # SB3's progress, 1 at the start of learn() and 0 at its total (a resume's total too)
+        now = weight * (model._current_progress_remaining if falls else 1.0)
+        idx = torch.randint(len(x), (batch,))  # drawn even at λ 0: the same stream either way
         with torch.enable_grad():
-            loss = weight * _actor_loss(policy, scale, x[idx], y[idx])
-            loss.backward()
+            loss = _actor_loss(policy, scale, x[idx], y[idx])
+            (now * loss).backward()
         logger = getattr(model, "_logger", None)  # set up by learn()
         if logger is not None:
-            logger.record_mean("train/imitation_loss", float(loss.detach()) / weight)
+            logger.record_mean("train/imitation_loss", float(loss.detach()))
+            logger.record("train/imitation_weight", now)
 
     optimiser.register_step_pre_hook(add_imitation)
     optimiser._jsbsim_mxs_imitate_keep = True

@@ -459,7 +459,7 @@ def _read(path: str | os.PathLike[str], where: str) -> str:
 
 _LEARNER_TRAIN_KEYS = ("n_envs", "lr_schedule", "advantage_norm", "reward_scale", "init_from",
                        "grad_clip", "imitate", "imitate_episodes", "imitate_rounds",
-                       "imitate_keep")
+                       "imitate_keep", "imitate_keep_schedule")
 
 
 def describe_changes(base: RunConfig, new: RunConfig) -> str:

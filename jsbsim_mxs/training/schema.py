@@ -199,6 +199,9 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
         # Weight of the imitation loss on the DAgger data kept in every PPO update after it
         # (a demonstration-augmented policy gradient); 0: PPO alone
         "imitate_keep": (0.0, _NON_NEGATIVE),
+        # "linear": that weight falls from imitate_keep to 0 over the run, as PPO's progress
+        # (the learning rate's lin_ schedule), so PPO may leave the demonstrator late in training
+        "imitate_keep_schedule": ("constant", _choice("constant", "linear")),
     },
     "normalize": {  # SB3 VecNormalize; written only when obs or reward is on
         "obs": (False, _BOOL),
@@ -212,7 +215,8 @@ _SCHEMA: dict[str, dict[str, tuple[Any, _Rule]]] = {
 # counts also whenever `imitate` is set), so a published run's file is as it always was.
 TRAIN_WRITTEN_WHEN_SET = ("algo", "lr_schedule", "advantage_norm", "reward_scale", "reproducible",
                           "init_from", "until_success", "grad_clip", "imitate",
-                          "imitate_episodes", "imitate_rounds", "imitate_keep")
+                          "imitate_episodes", "imitate_rounds", "imitate_keep",
+                          "imitate_keep_schedule")
 # The trainer's table of each algorithm; keys beyond _SCHEMA's are checked against SB3.
 ALGO_TABLES = {"PPO": "ppo", "SAC": "sac", "TD3": "td3"}
 _DESCRIPTION = _Rule("a string", lambda v: isinstance(v, str))
