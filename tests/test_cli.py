@@ -15,7 +15,7 @@ import pytest
 
 from jsbsim_mxs.aero.fits import load_fits
 from jsbsim_mxs.cli import main
-from jsbsim_mxs.flight import trajectory
+from jsbsim_mxs.flight import fidelity, trajectory
 from jsbsim_mxs.paths import jsbsim_root
 
 REPO = jsbsim_root()
@@ -104,10 +104,17 @@ def test_trim_command_prints_both_trims(capsys: pytest.CaptureFixture) -> None:
     assert "10..25" in capsys.readouterr().err
 
 
-def test_validate_reports_agreement(capsys: pytest.CaptureFixture) -> None:
+def test_validate_reports_agreement(capsys: pytest.CaptureFixture,
+                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    # The command's wiring and report: its manoeuvres cut to their first 0.3 s here, as the
+    # reference's RK4 in Python takes about 40 s each for the full 2 s (tests/test_fidelity.py
+    # checks those).
+    control_sequences = fidelity.control_sequences
+    monkeypatch.setattr(fidelity, "control_sequences", lambda fits: control_sequences(fits, 30))
     assert main(["validate", "--states", "50", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert all(v < 0.01 for v in r["forces_max_error_fraction"].values())
+    assert set(r["trajectories_2s"]) == {"doublet", "pullup", "pushover"}
     for a in r["trajectories_2s"].values():
         assert a["position_cm"] < 5.0 and a["pitch_deg"] < 0.5
 

@@ -114,3 +114,23 @@ def test_the_layout_of_the_6dof_air_data_names_what_the_env_observes() -> None:
     names = [e["name"] for e in observation_layout(kwargs, six_dof=True)]
     assert names == list(MXS6Env(**kwargs).observation_names)
     assert names[-3:] == ["airspeed", "alpha", "beta"]
+
+
+def test_a_spin_run_with_air_data_and_the_elevator_exports_and_flies_the_same(
+        tmp_path: Path) -> None:
+    # The export's own check flies the env and compares every observed value with what the
+    # layout names: sideslip beta included (it once had no value for it and raised KeyError).
+    run, folder = tmp_path / "spin", tmp_path / "exported"
+    assert main(["train", "--preset", "spin", "--steps", "256", "--seed", "1", "--out",
+                 str(run), "--no-progress", "--no-eval", "--set=env.observe_elevator=true",
+                 "--set=train.n_envs=1"]) == 0
+    assert main(["export", str(run), "--out", str(folder), "--format", "npz"]) == 0
+    spec = json.loads((folder / "policy.json").read_text())
+    names = [e["name"] for e in spec["observation"]["entries"]]
+    assert names[13:] == ["airspeed", "alpha", "beta", "elevator"]
+    model, env = load_model(run), load_run_config(run).make_env()
+    ref, ref_summary = fly_episode(model, env, seed=0)
+    cols, summary = fly_episode(load_policy(folder, "numpy"), env, seed=0)
+    assert summary["steps"] == ref_summary["steps"] > 1
+    assert max(float(np.abs(np.asarray(cols[k]) - np.asarray(v)).max())
+               for k, v in ref.items()) <= 1e-4

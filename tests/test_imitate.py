@@ -31,14 +31,14 @@ def _model(cfg, seed: int = 0):
 
 
 def test_the_demonstrator_is_the_standard_recovery_against_the_spin() -> None:
-    env = load_preset("spin-imitate").make_env()
+    env = load_preset("spin-recipe").make_env()
     _, info = env.reset(seed=5)
     direction = math.copysign(1.0, env.sim.state()[12])
     act = DEMONSTRATORS["standard_recovery"].start(env)
-    for k in range(80):  # across the switch from opposite rudder to the pull at 0.5 s
+    for k in range(50):  # across the switch from opposite rudder to the pull at 0.3 s
         a = act(info)
         assert np.array_equal(a, standard_recovery(k * 0.01, direction, info["elevator"])), k
-        assert a[3] == (direction * math.radians(30.0) if k < 50 else 0.0)
+        assert a[3] == (direction * math.radians(30.0) if k < 30 else 0.0)
         _, _, terminated, truncated, info = env.step(a)
         assert not (terminated or truncated)
 
@@ -54,7 +54,7 @@ def _flights(env, seeds: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
     xs, ys = [], []
     for seed in seeds:
         obs, info = env.reset(seed=seed)
-        act, done = DEMONSTRATORS["standard_recovery"].start(env), False
+        act, done = DEMONSTRATORS["powered_recovery"].start(env), False
         while not done:
             a = act(info)
             xs.append(obs)
@@ -65,7 +65,7 @@ def _flights(env, seeds: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_pretrain_fits_actor_and_critic_and_is_seeded() -> None:
-    cfg = load_preset("spin-imitate").with_overrides(
+    cfg = load_preset("spin-recipe").with_overrides(
         {**SMALL, "train.imitate_episodes": 6, "train.imitate_rounds": 0})
     model = _model(cfg)
     log_std = model.policy.log_std.detach().clone()
@@ -80,7 +80,7 @@ def test_pretrain_fits_actor_and_critic_and_is_seeded() -> None:
     # near 0 against returns of about 10..200, explains none of their variance).
     assert record["critic_explained_variance"] > 0.5, record  # measured: 0.69
     assert torch.equal(model.policy.log_std, log_std)
-    assert record["demonstrator"] == "standard_recovery" and len(record["rounds_success"]) == 1
+    assert record["demonstrator"] == "powered_recovery" and len(record["rounds_success"]) == 1
     assert record["first_episode_seed"] == imitate.SEED_BASE
     assert len(lines) == 2 and "round 0 of 0: the demonstrator succeeds in 6 of 6" in lines[0]
     again = _model(cfg)
@@ -91,21 +91,21 @@ def test_pretrain_fits_actor_and_critic_and_is_seeded() -> None:
 
 def test_a_run_records_its_imitation(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    args = ["train", "--preset", "spin-imitate", "--steps", "64", "--no-progress", "--no-eval",
+    args = ["train", "--preset", "spin-recipe", "--steps", "64", "--no-progress", "--no-eval",
             "--out", str(out)] + [f"--set={k}={v}" for k, v in SMALL.items()]
     assert main(args) == 0
     meta = json.loads((out / "metadata.json").read_text())
     assert meta["imitate"]["episodes"] == 2 and meta["imitate"]["rounds"] == 1
     text = (out / "config.toml").read_text()
-    assert 'imitate = "standard_recovery"' in text and "imitate_rounds = 1" in text
+    assert 'imitate = "powered_recovery"' in text and "imitate_rounds = 1" in text
     assert "imitate" not in load_preset("spin").to_toml()  # written only when set
 
 
 @pytest.mark.parametrize(("setting", "words"), [
     (["--preset", "E"], "demonstrates spin_recovery on MXS6-v0"),
-    (["--preset", "spin-imitate", "--set", "train.init_from=x"], "choose one"),
-    (["--preset", "spin-imitate", "--set", "normalize.obs=true"], "[normalize]"),
-    (["--preset", "spin-imitate", "--set", "train.imitate=nope"], "train.imitate"),
+    (["--preset", "spin-recipe", "--set", "train.init_from=x"], "choose one"),
+    (["--preset", "spin-recipe", "--set", "normalize.obs=true"], "[normalize]"),
+    (["--preset", "spin-recipe", "--set", "train.imitate=nope"], "train.imitate"),
 ])
 def test_refused_runs_name_the_key(setting: list[str], words: str, tmp_path: Path,
                                    capsys: pytest.CaptureFixture) -> None:
@@ -120,7 +120,7 @@ def test_refused_runs_name_the_key(setting: list[str], words: str, tmp_path: Pat
 
 
 def test_a_stop_request_interrupts_the_imitation_at_the_next_episode_or_pass() -> None:
-    cfg = load_preset("spin-imitate").with_overrides(SMALL)
+    cfg = load_preset("spin-recipe").with_overrides(SMALL)
     model = _model(cfg)
     before = {k: v.clone() for k, v in model.policy.state_dict().items()}
     calls = [0]
@@ -135,10 +135,15 @@ def test_a_stop_request_interrupts_the_imitation_at_the_next_episode_or_pass() -
     assert any(not torch.equal(v, before[k]) for k, v in model.policy.state_dict().items())
 
 
-def test_imitate_keep_adds_its_weight_times_the_imitation_gradient(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("schedule", "factor"), [("constant", 1.0), ("linear", 0.25)])
+def test_imitate_keep_adds_its_weight_times_the_imitation_gradient(
+        tmp_path: Path, schedule: str, factor: float) -> None:
+    # "linear": λ times SB3's remaining progress, here a quarter of the run left.
     weight = 0.7
-    cfg = load_preset("spin-imitate").with_overrides({**SMALL, "train.imitate_keep": weight})
+    cfg = load_preset("spin-recipe").with_overrides({
+        **SMALL, "train.imitate_keep": weight, "train.imitate_keep_schedule": schedule})
     model = _model(cfg)
+    model._current_progress_remaining = 0.25
     imitate.pretrain(model, cfg, seed=0, log=lambda _: None, out=tmp_path)
     with np.load(tmp_path / imitate.DATASET) as data:
         x, y = torch.as_tensor(data["states"]), torch.as_tensor(data["labels"])
@@ -165,14 +170,16 @@ def test_imitate_keep_adds_its_weight_times_the_imitation_gradient(tmp_path: Pat
     actor = [k for k in params if not k.startswith(("mlp_extractor.value_net.", "value_net."))]
     assert len(seen) == 1 and set(seen[0]) == set(expected) == set(actor) - {"log_std"}
     for k in seen[0]:
-        assert torch.allclose(seen[0][k], weight * expected[k], rtol=1e-5, atol=1e-9), k
+        want = factor * weight * expected[k]  # to float32's rounding of the tensor's scale
+        assert torch.allclose(seen[0][k], want, rtol=1e-5,
+                              atol=1e-5 * float(want.abs().max())), k
 
 
 def test_a_run_keeps_its_imitation_data_and_resumes_with_it(tmp_path: Path,
                                                              capsys: pytest.CaptureFixture
                                                              ) -> None:
     out = tmp_path / "run"
-    args = ["train", "--preset", "spin-imitate", "--steps", "64", "--no-progress", "--no-eval",
+    args = ["train", "--preset", "spin-recipe", "--steps", "64", "--no-progress", "--no-eval",
             "--out", str(out), "--set=train.imitate_keep=0.5"]
     assert main(args + [f"--set={k}={v}" for k, v in SMALL.items()]) == 0
     assert (out / imitate.DATASET).is_file()
@@ -189,3 +196,7 @@ def test_a_run_keeps_its_imitation_data_and_resumes_with_it(tmp_path: Path,
     assert main(["train", "--preset", "spin", "--steps", "64", "--no-progress", "--out",
                  str(bad), "--set=train.imitate_keep=1"]) == 2
     assert "needs train.imitate" in capsys.readouterr().err and not bad.exists()
+    assert main(["train", "--preset", "spin-recipe", "--steps", "64", "--no-progress",
+                 "--out", str(bad), "--set=train.imitate_keep=0",
+                 "--set=train.imitate_keep_schedule=linear"]) == 2
+    assert "needs train.imitate_keep > 0" in capsys.readouterr().err and not bad.exists()

@@ -13,9 +13,10 @@ from jsbsim_mxs.aero.fits import load_fits
 from jsbsim_mxs.aero.lateral import LateralModel, LateralParams
 from jsbsim_mxs.envs.env import MXSEnv
 from jsbsim_mxs.envs.env6 import MXS6Env
-from jsbsim_mxs.flight.demonstrators import standard_recovery_controller
+from jsbsim_mxs.flight.demonstrators import DEMONSTRATORS, standard_recovery_controller
 from jsbsim_mxs.flight.sim import Simulator
 from jsbsim_mxs.flight.spin import (
+    FULL_RUDDER,
     SpinInputs,
     fly_spin,
     spin_starts,
@@ -134,7 +135,7 @@ def test_standard_recovery_baseline_recovers_from_the_developed_spin() -> None:
         lost = env.sim.state()[2]
         print(f"\nstart {k}: {info['end_reason']} after {t:.2f} s, {lost:.1f} m lost")
         assert info["success"] and info["end_reason"] == "recovered"
-        assert 15.0 < lost < 60.0 and reward > 100.0
+        assert 8.0 < lost < 60.0 and reward > 100.0
 
 
 def test_spin_start_draws_the_developed_spin_by_seed() -> None:
@@ -195,7 +196,7 @@ def test_spin_lead_flies_the_standard_recovery_first_and_only_in_training() -> N
 
 def test_the_standard_recovery_controller_takes_other_timings() -> None:
     env = MXS6Env(manoeuvre="spin_recovery", start="spin")
-    timing = {"forward_deg": -5.0, "pull_deg": 3.0, "pull_s": 1.0}
+    timing = {"forward_deg": -8.0, "opposite_s": 0.5, "pull_deg": 1.0, "pull_s": 1.0}
     _, info = env.reset(seed=2)
     direction = math.copysign(1.0, env.sim.state()[12])
     act = standard_recovery_controller(env, **timing)
@@ -209,4 +210,40 @@ def test_the_standard_recovery_controller_takes_other_timings() -> None:
         _, _, terminated, truncated, info = env.step(a)
         if terminated or truncated:
             break
-    assert k == 159 and pulled == pytest.approx(math.radians(3.0))  # the pull, nose-up
+    assert k == 159 and pulled == pytest.approx(math.radians(1.0))  # the pull, nose-up
+
+
+def test_the_powered_recovery_stops_the_rotation_then_pulls_out_at_full_power() -> None:
+    # Its phases as its docstring states them, and on these starts it loses less height than
+    # the standard recovery (docs/LATERAL.md: 11.65 against 14.82 m in the median of seed 1's).
+    env = MXS6Env(manoeuvre="spin_recovery")
+    saved = 0.0
+    for k, start in enumerate(spin_starts(3, 1)):
+        lost = {}
+        for name in ("standard_recovery", "powered_recovery"):
+            _, info = env.reset(seed=1 + k, options={"state": start})
+            direction = math.copysign(1.0, env.sim.state()[12])
+            act, phases, alphas = DEMONSTRATORS[name].start(env), [], []
+            done = False
+            while not done:
+                yaw_rate, a = env.sim.state()[12], act(info)
+                if name == "powered_recovery":
+                    stopping = a[1] == 0.0 and a[3] == pytest.approx(direction * FULL_RUDDER)
+                    pulling = a[1] == 1.0 and a[3] == 0.0
+                    phases.append("stop" if stopping else "pull" if pulling else "level")
+                    if pulling:
+                        alphas.append(math.degrees(env.sim.alpha))
+                    if len(phases) > 1 and phases[-1] != phases[-2]:  # the switch's reason
+                        assert (abs(yaw_rate) < 1.0 or len(phases) > 100) if phases[-1] == "pull" \
+                            else env.sim.fdm["attitude/theta-rad"] > math.radians(-5.0)
+                _, _, terminated, truncated, info = env.step(a)
+                done = terminated or truncated
+            assert info["success"], (name, k)
+            lost[name] = info["terms"]["lost"]
+        order = [p for i, p in enumerate(phases) if i == 0 or p != phases[i - 1]]
+        assert order == ["stop", "pull", "level"], order
+        assert 20 <= phases.count("stop") <= 101  # 0.2-1.0 s of it
+        assert abs(np.median(alphas[len(alphas) // 2:]) - 12.0) < 2.0  # held near 12 deg
+        assert lost["powered_recovery"] < lost["standard_recovery"], lost
+        saved += lost["standard_recovery"] - lost["powered_recovery"]
+    assert saved > 5.0  # 8.4 m over these three

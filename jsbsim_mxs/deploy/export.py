@@ -391,6 +391,8 @@ def _check_layout(env: Any, layout: list[dict[str, Any]]) -> None:
     north, down = info["wind"]
     values = {**state, "airspeed": info["airspeed"], "alpha": info["alpha"],
               "wind_north": north, "wind_down": down, "elevator": info["elevator"]}
+    if "beta" in info:  # MXS6-v0's air data
+        values["beta"] = info["beta"]
     values.update({f"is_{m}": float(m == info["manoeuvre"]) for m in env.manoeuvre_names})
     for e in layout:
         want, got = np.float32(values[e["name"]]), obs[e["index"]]

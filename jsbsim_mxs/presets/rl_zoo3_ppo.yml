@@ -439,4 +439,5 @@ jsbsim_mxs/RunSpin-v0:  # Spin: recovery from the developed spin, white explorat
 #   jsbsim_mxs/RunF-recipe-v0: policy.critic = 'per_manoeuvre', policy.actor = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
 #   jsbsim_mxs/RunG-fast-v0: policy.critic = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
 #   jsbsim_mxs/RunG-recipe-v0: policy.critic = 'per_manoeuvre', train.advantage_norm = 'per_manoeuvre'
-#   jsbsim_mxs/RunSpin-imitate-v0: train.grad_clip = 'per_network'
+#   jsbsim_mxs/RunSpin-imitate-v0: train.grad_clip = 'per_network', train.imitate = 'standard_recovery', policy.log_std_init (one per action)
+#   jsbsim_mxs/RunSpin-recipe-v0: train.grad_clip = 'per_network', train.imitate = 'powered_recovery', policy.log_std_init (one per action)

@@ -20,6 +20,10 @@ def rl_zoo3_unsupported(cfg: RunConfig) -> list[str]:
         out.append("train.reward_scale")
     if cfg.train["grad_clip"] == "per_network":  # SB3's PPO clips the one global norm
         out.append("train.grad_clip = 'per_network'")
+    if cfg.train["imitate"]:  # a pretraining of ours, before PPO
+        out.append(f"train.imitate = {cfg.train['imitate']!r}")
+    if isinstance(cfg.policy.get("log_std_init"), (list, tuple)):  # SB3 takes one value
+        out.append("policy.log_std_init (one per action)")
     return out
 
 
