@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import itertools
 import math
 from pathlib import Path
 
@@ -12,7 +13,7 @@ from lxml import etree
 
 from jsbsim_mxs.aero.fits import load_fits
 from jsbsim_mxs.aero.model import ReferenceModel
-from jsbsim_mxs.aero.xml import build_tables, generated_files
+from jsbsim_mxs.aero.xml import breakpoints, build_tables, generated_files
 
 REPO = Path(__file__).resolve().parent.parent
 AIRCRAFT_XML = REPO / "aircraft" / "mxs2" / "mxs2.xml"
@@ -171,3 +172,30 @@ def test_xml_thrust_table(doc, model):
     assert float(factor.text) == pytest.approx(1.0 / LBF, rel=1e-9)
     direction = [float(force.findtext(f"direction/{a}")) for a in "xyz"]
     assert direction == [1.0, 0.0, 0.0]
+
+
+def test_breakpoints_are_those_of_halving_one_interval_at_a_time() -> None:
+    # breakpoints judges all the intervals of one halving in one call; the points must be the
+    # depth-first halving's, the plain form of the same rule, computed as it once was.
+    def f(x: np.ndarray) -> np.ndarray:
+        return np.tanh(8.0 * x) + 0.3 * np.sin(5.0 * x)
+
+    lo, hi = -40.0, 40.0
+    tol = 1e-3 * float(np.ptp(f(np.radians(np.linspace(lo, hi, 200_001)))))
+    probe = np.linspace(0.0, 1.0, 65)[1:-1]
+
+    def error(a: float, b: float) -> float:
+        ends = f(np.radians([a, b]))
+        line = ends[0] + (ends[1] - ends[0]) * probe
+        return float(np.max(np.abs(f(np.radians(a + (b - a) * probe)) - line)))
+
+    edges = [*np.arange(lo, hi, 4.0)[1:], hi]
+    points, stack = [lo], [(lo, edges[0]), *itertools.pairwise(edges)][::-1]
+    while stack:
+        a, b = stack.pop()
+        if b - a > 1.0 / 256 and error(a, b) > tol:
+            stack += [(0.5 * (a + b), b), (a, 0.5 * (a + b))]
+        else:
+            points.append(b)
+    got = breakpoints(f, lo, hi, 1e-3)
+    assert len(got) > 40 and np.array_equal(got, np.array(points))

@@ -14,9 +14,11 @@ instead, one line each: model selection on starts of your choosing (use a `--see
 the test starts', e.g. 2 for validation, then fly the chosen model on seed 1 with `--model`).
 With `--pull-deg`, `--pull-s`, `--forward-deg` or `--opposite-s` (each one or more values) the
 standard recovery flies every combination of those timings instead, one line each: how its
-timings were chosen, and how much they matter (docs/RESULTS.md, "Spin recovery").
+timings were chosen, and how much they matter (docs/LATERAL.md, "The standard recovery's
+timing"). With `--demonstrator powered_recovery` that demonstrator
+(jsbsim_mxs.flight.demonstrators) flies the same starts, its summary beside the baseline's.
 Usage: python tools/spin_recovery_baseline.py [--episodes 20] [--seed 1] [--run RUN ...]
-           [--best | --model checkpoints/ckpt_N_steps.zip | --scan]
+           [--best | --model checkpoints/ckpt_N_steps.zip | --scan] [--demonstrator NAME]
        python tools/spin_recovery_baseline.py [--seed 0] [--pull-deg 0 1 2] [--pull-s 1 1.5] ...
 """
 
@@ -150,9 +152,9 @@ def main() -> None:
     starts = spin_starts(args.episodes, args.seed)
     env = MXS6Env(manoeuvre="spin_recovery")
     if any(getattr(args, name) for name in TIMINGS):
-        if args.run:
+        if args.run or args.demonstrator:
             raise SystemExit("spin_recovery_baseline: timings fly the standard recovery; "
-                             "not with --run")
+                             "not with --run or --demonstrator")
         values = [getattr(args, n) or [defaults[n].default] for n in TIMINGS]
         for combo in itertools.product(*values):
             timing = dict(zip(TIMINGS, combo, strict=True))

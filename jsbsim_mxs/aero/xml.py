@@ -92,30 +92,39 @@ def _num(v: float) -> str:
 def breakpoints(f: Callable[[np.ndarray], np.ndarray], lo_deg: float, hi_deg: float,
                 tol_fraction: float = TABLE_TOLERANCE, start_step_deg: float = 4.0,
                 min_step_deg: float = 1.0 / 256) -> np.ndarray:
-    """Breakpoints (deg) for a linear table of f(radians) within tol of f's full range."""
+    """Breakpoints (deg) for a linear table of f(radians) within tol of f's full range: each
+    interval, from `start_step_deg` wide, is halved while a line between its ends misses f by
+    more than tol at any of 63 probes inside it (down to `min_step_deg`). The intervals of one
+    halving are judged in one call of f (f works elementwise, so each value is as one interval
+    at a time would compute it); the points are the accepted intervals' ends, in order."""
     dense = np.radians(np.linspace(lo_deg, hi_deg, 200_001))
     values = f(dense)
     tol = tol_fraction * float(np.ptp(values))
     probe = np.linspace(0.0, 1.0, 65)[1:-1]
 
-    def error(a: float, b: float) -> float:
-        x = a + (b - a) * probe
-        ends = f(np.radians([a, b]))
-        line = ends[0] + (ends[1] - ends[0]) * probe
-        return float(np.max(np.abs(f(np.radians(x)) - line)))
+    def errors(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        x = a[:, None] + (b - a)[:, None] * probe
+        ends = f(np.radians(np.stack([a, b])))
+        line = ends[0][:, None] + (ends[1] - ends[0])[:, None] * probe
+        inside = f(np.radians(x.ravel())).reshape(x.shape)
+        return np.max(np.abs(inside - line), axis=1)
 
-    points = [lo_deg]
     edges = [*np.arange(lo_deg, hi_deg, start_step_deg)[1:], hi_deg]
-    stack = [(lo_deg, edges[0]), *itertools.pairwise(edges)]
-    stack.reverse()
-    while stack:
-        a, b = stack.pop()
-        if b - a > min_step_deg and error(a, b) > tol:
-            mid = 0.5 * (a + b)
-            stack.extend([(mid, b), (a, mid)])
-        else:
-            points.append(b)
-    return np.array(points)
+    pending = [(lo_deg, edges[0]), *itertools.pairwise(edges)]
+    accepted: list[tuple[float, float]] = []
+    while pending:
+        wide = [(a, b) for a, b in pending if b - a > min_step_deg]
+        accepted += [(a, b) for a, b in pending if not b - a > min_step_deg]
+        pending = []
+        if wide:
+            a, b = (np.array(v) for v in zip(*wide, strict=True))
+            for (lo, hi), err in zip(wide, errors(a, b), strict=True):
+                if err > tol:
+                    mid = 0.5 * (lo + hi)
+                    pending += [(lo, mid), (mid, hi)]
+                else:
+                    accepted.append((lo, hi))
+    return np.array([lo_deg, *(b for _, b in sorted(accepted))])
 
 
 # --- small lxml helpers ------------------------------------------------------------------------
