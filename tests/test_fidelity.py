@@ -24,9 +24,9 @@ def controls(fits):
 
 @pytest.fixture(scope="module")
 def references(fits, controls):
-    """Reference trajectories (a few seconds each), computed once for the module."""
-    return {name: fidelity.reference_trajectory(fits, c, substeps=20)
-            for name, c in controls.items()}
+    """Reference trajectories (a few seconds each), computed once for the module, side by side
+    (each as it is flown alone: test_reference_trajectories_flown_together_are_each_alone)."""
+    return fidelity.reference_trajectories(fits, controls, substeps=20)
 
 
 @pytest.fixture(scope="module")
@@ -96,3 +96,13 @@ def test_compare_detects_a_difference(references):
     agreement = fidelity.compare(ref, moved)
     assert agreement.position_m == pytest.approx(0.1, rel=1e-9)
     assert agreement.pitch_deg == pytest.approx(1.0, rel=1e-9)
+
+
+def test_reference_trajectories_flown_together_are_each_alone(fits) -> None:
+    controls = fidelity.control_sequences(fits, steps=40)
+    together = fidelity.reference_trajectories(fits, controls, substeps=2)
+    for name, c in controls.items():  # bit-identical on this machine; numpy's SIMD loops may
+        # round the last bit apart elsewhere, hence 1e-12
+        np.testing.assert_allclose(together[name],
+                                   fidelity.reference_trajectory(fits, c, substeps=2),
+                                   rtol=1e-12, atol=1e-12)

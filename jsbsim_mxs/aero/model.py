@@ -190,8 +190,9 @@ class ReferenceModel:
             "my_cg_nm": m_ref - self.x_ref * fz,
         }
 
-    def derivatives(self, state: np.ndarray, eta: float, tau: float) -> np.ndarray:
-        """d/dt of (x, z, u, w, theta, q) in still air over a flat earth, z down."""
+    def derivatives(self, state: np.ndarray, eta: ArrayLike, tau: ArrayLike) -> np.ndarray:
+        """d/dt of (x, z, u, w, theta, q) in still air over a flat earth, z down; `state` may
+        hold one state per column (6, n), with eta and tau of shape (n,)."""
         _, _, u, w, theta, q = state
         e = self.effects(u, w, q, eta, tau)
         st, ct = np.sin(theta), np.cos(theta)
@@ -199,10 +200,10 @@ class ReferenceModel:
         return np.array([
             u * ct + w * st,
             -u * st + w * ct,
-            float(e["fx_body_n"]) / self.mass - q * w - g * st,
-            float(e["fz_body_n"]) / self.mass + q * u + g * ct,
+            e["fx_body_n"] / self.mass - q * w - g * st,
+            e["fz_body_n"] / self.mass + q * u + g * ct,
             q,
-            float(e["my_cg_nm"]) / self.iyy,
+            e["my_cg_nm"] / self.iyy,
         ])
 
     def integrate(self, state0: np.ndarray, controls: np.ndarray, *, dt: float = 0.01,
@@ -211,11 +212,13 @@ class ReferenceModel:
         """Fly `controls` (rows of elevator rad, throttle), each held for `dt`, with RK4.
 
         Forces are re-evaluated at every substep, so with enough substeps this is the exact
-        solution of the continuous equations. Returns the state at the end of every step.
+        solution of the continuous equations. Returns the state at the end of every step. Several
+        flights at once: `state0` of shape (6, n) and `controls` of shape (steps, 2, n), for
+        (steps, 6, n) (numpy's per-call cost, not the arithmetic, is most of a flight's time).
         """
         h = dt / substeps
         s = np.asarray(state0, dtype=float).copy()
-        out = np.empty((len(controls), len(STATE)))
+        out = np.empty((len(controls), *s.shape))
         for i, (eta, tau) in enumerate(np.asarray(controls, dtype=float)):
             for _ in range(substeps):
                 k1 = self.derivatives(s, eta, tau)

@@ -41,6 +41,16 @@ def reference_trajectory(fits: Fits, controls: np.ndarray, substeps: int = 40) -
     return ReferenceModel(fits).integrate(published_start(fits), controls, substeps=substeps)
 
 
+def reference_trajectories(fits: Fits, controls: dict[str, np.ndarray],
+                           substeps: int = 40) -> dict[str, np.ndarray]:
+    """`reference_trajectory` of each of `controls` (of one length), flown side by side."""
+    names = list(controls)
+    start = np.repeat(published_start(fits)[:, None], len(names), axis=1)
+    both = np.stack([controls[n] for n in names], axis=-1)  # (steps, 2, flights)
+    out = ReferenceModel(fits).integrate(start, both, substeps=substeps)
+    return {n: out[:, :, k] for k, n in enumerate(names)}
+
+
 def jsbsim_trajectory(sim: Simulator, fits: Fits, controls: np.ndarray) -> np.ndarray:
     s0 = published_start(fits)
     sim.reset(Start(u=s0[2], w=s0[3], theta=s0[4], elevator=controls[0, 0],
@@ -106,8 +116,10 @@ def report(fits: Fits, n_states: int = 300) -> dict[str, object]:
     sim = Simulator()
     out: dict[str, object] = {"forces_max_error_fraction": force_agreement(sim, fits, n_states)}
     traj = {}
-    for name, controls in control_sequences(fits).items():
-        a = compare(jsbsim_trajectory(sim, fits, controls), reference_trajectory(fits, controls))
+    sequences = control_sequences(fits)
+    references = reference_trajectories(fits, sequences)
+    for name, controls in sequences.items():
+        a = compare(jsbsim_trajectory(sim, fits, controls), references[name])
         traj[name] = {"position_cm": round(a.position_m * 100, 3),
                       "pitch_deg": round(a.pitch_deg, 4)}
     out["trajectories_2s"] = traj
