@@ -200,3 +200,6 @@ def test_a_run_keeps_its_imitation_data_and_resumes_with_it(tmp_path: Path,
                  "--out", str(bad), "--set=train.imitate_keep=0",
                  "--set=train.imitate_keep_schedule=linear"]) == 2
     assert "needs train.imitate_keep > 0" in capsys.readouterr().err and not bad.exists()
+    assert main(["train", "--preset", "spin", "--steps", "64", "--no-progress", "--out",
+                 str(bad), "--set=train.imitate_keep_schedule=linear"]) == 2  # no imitation
+    assert "needs train.imitate_keep > 0" in capsys.readouterr().err and not bad.exists()

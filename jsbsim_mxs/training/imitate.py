@@ -54,14 +54,14 @@ DATASET = "imitation.npz"  # the labelled states a run with imitate_keep > 0 kee
 def check(cfg: RunConfig) -> None:
     """A RunError naming the key if `cfg`'s `train.imitate` cannot be applied to its run."""
     name = cfg.train.get("imitate", "")
+    if _falls(cfg) and _weight(cfg) <= 0:
+        raise RunError("train.imitate_keep_schedule = 'linear' lowers train.imitate_keep over "
+                       "the run; it needs train.imitate_keep > 0")
     if not name:
         if _weight(cfg) > 0:
             raise RunError("train.imitate_keep keeps the imitation's loss in PPO's; it needs "
                            "train.imitate (a demonstrator)")
         return
-    if _falls(cfg) and _weight(cfg) <= 0:
-        raise RunError("train.imitate_keep_schedule = 'linear' lowers train.imitate_keep over "
-                       "the run; it needs train.imitate_keep > 0")
     manoeuvre, six_dof, _ = DEMONSTRATORS[name]
     where = f"train.imitate = {name!r}"
     if cfg.train.get("init_from"):
