@@ -75,10 +75,10 @@ def test_pretrain_fits_actor_and_critic_and_is_seeded() -> None:
     lines: list[str] = []
     record = imitate.pretrain(model, cfg, seed=0, log=lines.append)
     after = _spread(model, x, y)
-    assert after < 0.4 * before, (before, after)  # measured: 0.072 -> 0.021
+    assert after < 0.4 * before, (before, after)  # measured: 0.308 -> 0.026
     # The critic: fitted to the returns of the policy's own noisy flights (a fresh critic,
     # near 0 against returns of about 10..200, explains none of their variance).
-    assert record["critic_explained_variance"] > 0.5, record  # measured: 0.69
+    assert record["critic_explained_variance"] > 0.5, record  # measured: 0.98
     assert torch.equal(model.policy.log_std, log_std)
     assert record["demonstrator"] == "powered_recovery" and len(record["rounds_success"]) == 1
     assert record["first_episode_seed"] == imitate.SEED_BASE
@@ -147,7 +147,7 @@ def test_imitate_keep_adds_its_weight_times_the_imitation_gradient(
     imitate.pretrain(model, cfg, seed=0, log=lambda _: None, out=tmp_path)
     with np.load(tmp_path / imitate.DATASET) as data:
         x, y = torch.as_tensor(data["states"]), torch.as_tensor(data["labels"])
-    assert len(x) == len(y) > 100  # two demonstrated and two own episodes of about 100 steps
+    assert len(x) == len(y) > 100  # two demonstrated and two own episodes (1,815 states)
     imitate.keep(model, cfg, tmp_path)
     imitate.keep(model, cfg, tmp_path)  # once per model: a second call adds nothing
     params = dict(model.policy.named_parameters())

@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..aero import physics
-from .spin import FULL_AILERON, FULL_RUDDER, LEVEL_TRIM, RATE_LIMIT, standard_recovery
+from .spin import FULL_AILERON, FULL_RUDDER, LEVEL_TRIM, RATE_LIMIT, rate_towards, standard_recovery
 
 Controller = Callable[[dict[str, Any]], np.ndarray]
 
@@ -69,7 +69,8 @@ def powered_recovery_controller(env: Any, forward_deg: float = -5.0, stop_rate: 
     def act(info: dict[str, Any]) -> np.ndarray:
         t = memory["steps"] * physics.CONTROL_DT
         memory["steps"] += 1
-        p, r = sim.state()[10], sim.state()[12]
+        state = sim.state()
+        p, r = state[10], state[12]
         pitch = sim.fdm["attitude/theta-rad"]
         if memory["phase"] == 0 and t >= stop_s[0] and (abs(r) < stop_rate or t >= stop_s[1]):
             memory["phase"] = 1
@@ -77,8 +78,8 @@ def powered_recovery_controller(env: Any, forward_deg: float = -5.0, stop_rate: 
             memory["phase"] = 2
         elevator = info["elevator"]
         if memory["phase"] == 0:
-            rate = (math.radians(forward_deg) - elevator) / physics.CONTROL_DT
-            return _action(rate, 0.0, 0.0, direction * FULL_RUDDER)
+            return _action(rate_towards(math.radians(forward_deg), elevator), 0.0, 0.0,
+                           direction * FULL_RUDDER)
         aileron = min(max(-bank_gain * sim.bank - roll_damping * p, -FULL_AILERON),
                       FULL_AILERON)
         if memory["phase"] == 1:

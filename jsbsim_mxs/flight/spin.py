@@ -209,6 +209,12 @@ LEVEL_TRIM = (-4.388, 0.2433)
 RATE_LIMIT = math.radians(60.0)
 
 
+def rate_towards(target: float, elevator: float) -> float:
+    """The elevator-rate action (rad/s) that moves the elevator from `elevator` to `target`
+    (rad) within one 0.01 s control period, at most at the rate limit."""
+    return min(max((target - elevator) / 0.01, -RATE_LIMIT), RATE_LIMIT)
+
+
 def standard_recovery(t: float, direction: float, elevator: float,
                       opposite_s: float = 0.3, forward_deg: float = -5.0,
                       pull_deg: float = 3.0, pull_s: float = 1.25,
@@ -226,5 +232,5 @@ def standard_recovery(t: float, direction: float, elevator: float,
         target, throttle, rudder = pull_deg, 0.0, 0.0
     else:
         target, throttle, rudder = trim[0], trim[1], 0.0
-    rate = float(np.clip((math.radians(target) - elevator) / 0.01, -RATE_LIMIT, RATE_LIMIT))
-    return np.array([rate, throttle, 0.0, rudder], np.float32)
+    return np.array([rate_towards(math.radians(target), elevator), throttle, 0.0, rudder],
+                    np.float32)
